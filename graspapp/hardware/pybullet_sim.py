@@ -1,0 +1,172 @@
+"""The PyBullet adapter: the simulated FR3 / UR10e cell behind the hardware interface.
+
+The arm tracks trajectories with position control at the simulation rate; unexpected
+contact of the arm with the workcell (or of a non-finger link with the object) stops the
+motion as a real arm's protective stop would. The fingers are coupled (gear constraint,
+as the real hands' rack) and squeeze with force control.
+
+Example::
+
+    with PyBulletHardware(cell, kin) as hw:
+        hw.arm.execute(traj)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pybullet as pb
+
+from graspapp.geometry.se3 import pose_from_pos_quat
+from graspapp.hardware.base import Arm, Camera, Gripper, GripperState, MotionResult, RGBDFrame, RobotHardware
+from graspapp.hardware.safety import SafetyLimits
+from graspapp.sim.camera import render
+from graspapp.sim.scene import SIM_DT, Workcell
+from graspapp.types import JointTrajectory
+
+TRACKING_LIMIT = 0.08  # rad: beyond this the arm is blocked (a real arm would fault)
+CONTACT_FORCE = 2.0    # N: contact above this between arm and workcell is a collision
+
+
+class PyBulletArm(Arm):
+    def __init__(self, cell: Workcell, safety: SafetyLimits):
+        super().__init__(safety)
+        self.cell = cell
+        self.joint_names = cell.robot.arm_joints
+        self.ids = [cell.joint_index[n] for n in self.joint_names]
+        self.kw = cell.kw
+        self.forces = [pb.getJointInfo(cell.robot_body, j, **self.kw)[10] * 2 for j in self.ids]
+        fingers = {cell.joint_index[n] for n in cell.robot.finger_joints}
+        self._finger_links = fingers  # link index == joint index in PyBullet
+        self._base_links = {-1, 0} if cell.robot.name == "fr3" else {-1}
+
+    def reset(self, q: np.ndarray) -> None:
+        """Teleport to ``q`` (simulation only: trial setup)."""
+        for j, v in zip(self.ids, q):
+            pb.resetJointState(self.cell.robot_body, j, float(v), 0.0, **self.kw)
+        self._hold(q)
+
+    def _hold(self, q) -> None:
+        pb.setJointMotorControlArray(self.cell.robot_body, self.ids, pb.POSITION_CONTROL, targetPositions=list(q),
+                                     targetVelocities=[0.0] * len(q), forces=self.forces, **self.kw)
+
+    def read_joints(self) -> np.ndarray:
+        return np.array([s[0] for s in pb.getJointStates(self.cell.robot_body, self.ids, **self.kw)])
+
+    def _collision(self) -> str | None:
+        cell, body = self.cell, self.cell.robot_body
+        for name, other in cell.static_bodies.items():
+            for c in pb.getContactPoints(body, other, **self.kw):
+                if c[3] not in self._base_links and c[9] > CONTACT_FORCE:
+                    return f"link {c[3]} hit {name} ({c[9]:.1f} N)"
+        if cell.object_body is not None:
+            for c in pb.getContactPoints(body, cell.object_body, **self.kw):
+                if c[3] not in self._finger_links and c[9] > CONTACT_FORCE:
+                    return f"link {c[3]} hit the object ({c[9]:.1f} N)"
+        return None
+
+    def _execute(self, traj: JointTrajectory) -> MotionResult:
+        t_end = traj.duration
+        times = np.arange(0.0, t_end + SIM_DT, SIM_DT)
+        src_t = np.arange(len(traj.positions)) * traj.dt
+        pos = np.stack([np.interp(times, src_t, traj.positions[:, j]) for j in range(len(self.ids))], axis=1)
+        vel = np.stack([np.interp(times, src_t, traj.velocities[:, j]) for j in range(len(self.ids))], axis=1)
+        for k in range(len(times)):
+            pb.setJointMotorControlArray(self.cell.robot_body, self.ids, pb.POSITION_CONTROL,
+                                         targetPositions=pos[k].tolist(), targetVelocities=vel[k].tolist(),
+                                         forces=self.forces, positionGains=[0.3] * len(self.ids),
+                                         velocityGains=[1.0] * len(self.ids), **self.kw)
+            pb.stepSimulation(**self.kw)
+            if k % 4 == 0:
+                hit = self._collision()
+                if hit:
+                    self._hold(self.read_joints())
+                    return MotionResult("collision", k * SIM_DT, hit)
+                err = np.abs(self.read_joints() - pos[k]).max()
+                if err > TRACKING_LIMIT:
+                    self._hold(self.read_joints())
+                    return MotionResult("tracking_error", k * SIM_DT, f"{err:.3f} rad behind")
+        self._hold(pos[-1])
+        for _ in range(24):  # settle on the final point
+            pb.stepSimulation(**self.kw)
+        return MotionResult("ok", t_end)
+
+
+class PyBulletGripper(Gripper):
+    def __init__(self, cell: Workcell):
+        self.cell = cell
+        self.kw = cell.kw
+        self.spec = cell.robot.gripper
+        self.max_width = self.spec.max_width
+        self.ids = [cell.joint_index[n] for n in cell.robot.finger_joints]
+        body = cell.robot_body
+        c = pb.createConstraint(body, self.ids[0], body, self.ids[1], pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0],
+                                **self.kw)
+        pb.changeConstraint(c, gearRatio=-1, erp=0.1, maxForce=100, **self.kw)
+        for j in self.ids:
+            pb.changeDynamics(body, j, lateralFriction=self.spec.pad_friction, spinningFriction=1e-3,
+                              frictionAnchor=True, **self.kw)
+
+    def reset(self, width: float) -> None:
+        for j in self.ids:
+            pb.resetJointState(self.cell.robot_body, j, width / 2, 0.0, **self.kw)
+        self._command(width, 20.0)
+
+    def _command(self, width: float, force: float) -> None:
+        pb.setJointMotorControlArray(self.cell.robot_body, self.ids, pb.POSITION_CONTROL,
+                                     targetPositions=[width / 2] * 2, forces=[force] * 2,
+                                     positionGains=[0.05] * 2, **self.kw)
+
+    def _run(self, width: float, max_seconds: float = 1.5) -> None:
+        still = 0
+        for _ in range(int(max_seconds / SIM_DT)):
+            pb.stepSimulation(**self.kw)
+            v = max(abs(s[1]) for s in pb.getJointStates(self.cell.robot_body, self.ids, **self.kw))
+            still = still + 1 if v < 1e-3 else 0
+            if still > 24:
+                break
+
+    def move(self, width: float, speed: float = 0.1) -> GripperState:
+        width = float(np.clip(width, 0.0, self.max_width))
+        self._command(width, 20.0)
+        self._run(width)
+        return self.state()
+
+    def grasp(self, width: float = 0.0, force: float = 40.0, speed: float = 0.05) -> GripperState:
+        self._command(max(0.0, width - 0.01), force)
+        self._run(width)
+        return self.state()
+
+    def state(self) -> GripperState:
+        w = float(sum(s[0] for s in pb.getJointStates(self.cell.robot_body, self.ids, **self.kw)))
+        return GripperState(width=w, holding=w > 0.003)
+
+
+class PyBulletCamera(Camera):
+    def __init__(self, cell: Workcell, rng: np.random.Generator | None):
+        self.cell = cell
+        self.rng = rng
+        self.link = cell.link_index[cell.robot.camera_frame]
+
+    def pose(self) -> np.ndarray:
+        s = pb.getLinkState(self.cell.robot_body, self.link, computeForwardKinematics=True, **self.cell.kw)
+        return pose_from_pos_quat(s[4], s[5])
+
+    def capture(self) -> RGBDFrame:
+        return render(self.cell.client, self.pose(), self.cell.robot.camera, self.rng)
+
+
+class PyBulletHardware(RobotHardware):
+    """The simulated cell as hardware. ``depth_noise_rng`` None renders noiseless depth."""
+
+    def __init__(self, cell: Workcell, safety: SafetyLimits, depth_noise_rng: np.random.Generator | None = None):
+        self.cell = cell
+        self.arm = PyBulletArm(cell, safety)
+        self.gripper = PyBulletGripper(cell)
+        self.camera = PyBulletCamera(cell, depth_noise_rng)
+
+    def connect(self) -> None:
+        if not pb.isConnected(self.cell.client):
+            raise RuntimeError("the PyBullet workcell is closed")
+
+    def disconnect(self) -> None:
+        self.arm._hold(self.arm.read_joints())

@@ -1,0 +1,1 @@
+"""Motion: kinematics (Pinocchio), collision (coal), planning (OMPL), timing (Ruckig)."""

@@ -1,0 +1,191 @@
+"""Collision checking of the arm against itself and the workcell with Pinocchio + coal.
+
+Self-collision pairs come from the robot's SRDF (plus adjacent links). Obstacles are boxes
+and convex hulls in the world frame; an object can be attached to the gripper for the
+lift and transfer. What is checked against what is chosen per motion phase by ``Mode``.
+
+Example::
+
+    world = CollisionWorld(kin)
+    world.add_box("table", T_world_table, (2.0, 2.0, 0.05))
+    world.set_object(cloud_world_points)
+    world.is_valid(q, Mode.TRANSIT)
+"""
+
+from __future__ import annotations
+
+import enum
+
+import coal
+import numpy as np
+import pinocchio as pin
+from scipy.spatial import ConvexHull, QhullError
+
+from graspapp.errors import InputError
+from graspapp.motion.kinematics import Kinematics
+
+
+class Mode(enum.Enum):
+    """Which pairs are checked.
+
+    TRANSIT: robot vs itself, the workcell and the observed object.
+    APPROACH: as TRANSIT, but the gripper may enter the object's hull (the grasp's own
+      clearance is checked against the cloud by the ranking filters).
+    CARRY: the attached object rides with the gripper: robot and object vs the workcell;
+      the support the object rests on is ignored for the object (it starts in contact).
+    """
+
+    TRANSIT = "transit"
+    APPROACH = "approach"
+    CARRY = "carry"
+
+
+_OBJECT, _ATTACHED = "object", "attached"
+
+
+def convex_from_points(points: np.ndarray) -> coal.Convex:
+    """coal convex hull of (N, 3) points (N >= 4, not coplanar)."""
+    try:
+        hull = ConvexHull(points)
+    except (QhullError, ValueError) as e:
+        raise InputError(f"cannot build a convex hull of {len(points)} points: {e}") from None
+    verts = points[hull.vertices]
+    remap = {v: i for i, v in enumerate(hull.vertices)}
+    tris = coal.StdVec_Triangle()
+    for a, b, c in hull.simplices:
+        tris.append(coal.Triangle(remap[a], remap[b], remap[c]))
+    return coal.Convex(verts.astype(np.float64), tris)
+
+
+class CollisionWorld:
+    def __init__(self, kin: Kinematics, gripper_links: tuple[str, ...] | None = None, margin: float = 0.005):
+        self.kin = kin
+        self.model = kin.model
+        self.geom = kin.geom_model.copy() if hasattr(kin.geom_model, "copy") else kin.geom_model
+        self.margin = margin
+        self._robot_geoms = list(range(len(self.geom.geometryObjects)))
+        self._link_of = {i: self.model.frames[g.parentFrame].name for i, g in enumerate(self.geom.geometryObjects)}
+        tool_joint = self.model.frames[kin.frame_id(kin.robot.tool_frame)].parentJoint
+        # Gripper = geometry on the last joint that is not the flange-side arm link itself.
+        self.gripper_geoms = {i for i, g in enumerate(self.geom.geometryObjects)
+                              if g.parentJoint == tool_joint and self._is_gripper_link(self._link_of[i])}
+        self._obstacles: dict[str, int] = {}
+        self._support: str | None = None
+        self._build_self_pairs()
+        self._data = None
+
+    def _is_gripper_link(self, link: str) -> bool:
+        return "finger" in link or "hand" in link or "gripper" in link
+
+    def _build_self_pairs(self):
+        self.geom.addAllCollisionPairs()
+        srdf = self.kin.robot.srdf_path
+        if srdf.exists():
+            pin.removeCollisionPairs(self.model, self.geom, str(srdf))
+        # Always skip geometry pairs on the same or adjacent joints (touching by design).
+        parent = {j: self.model.parents[j] for j in range(self.model.njoints)}
+        for k in reversed(range(len(self.geom.collisionPairs))):
+            cp = self.geom.collisionPairs[k]
+            a, b = (self.geom.geometryObjects[i].parentJoint for i in (cp.first, cp.second))
+            if a == b or parent[a] == b or parent[b] == a:
+                self.geom.removeCollisionPair(cp)
+
+    def _add(self, name: str, shape, placement: np.ndarray, joint: int = 0) -> int:
+        if name in self._obstacles:
+            self.geom.removeGeometryObject(name)
+            self._reindex()
+        obj = pin.GeometryObject(name, joint, pin.SE3(placement[:3, :3].copy(), placement[:3, 3].copy()), shape)
+        gid = self.geom.addGeometryObject(obj)
+        self._obstacles[name] = gid
+        for r in self._robot_geoms:
+            self.geom.addCollisionPair(pin.CollisionPair(r, gid))
+        if joint != 0:  # attached: against the other obstacles too
+            for other, oid in self._obstacles.items():
+                if oid != gid and self.geom.geometryObjects[oid].parentJoint == 0:
+                    self.geom.addCollisionPair(pin.CollisionPair(oid, gid))
+        self._data = None
+        return gid
+
+    def _reindex(self):
+        self._obstacles = {g.name: i for i, g in enumerate(self.geom.geometryObjects) if i >= len(self._robot_geoms)}
+
+    def add_box(self, name: str, T_world_box: np.ndarray, size, support: bool = False) -> None:
+        """A static box of full extents ``size`` (3,) metres centred at T_world_box."""
+        self._add(name, coal.Box(*map(float, size)), T_world_box)
+        if support:
+            self._support = name
+
+    def set_object(self, points_world: np.ndarray, support_z: float | None = None) -> None:
+        """The observed object as the convex hull of its cloud (N, 3), extruded down to the
+        support top ``support_z`` to cover the unseen underside."""
+        pts = np.asarray(points_world, dtype=float)
+        if support_z is not None:
+            pts = np.vstack([pts, np.c_[pts[:, :2], np.full(len(pts), support_z)]])
+        self._add(_OBJECT, convex_from_points(pts), np.eye(4))
+
+    def attach_object(self, points_world: np.ndarray, T_world_tool: np.ndarray) -> None:
+        """Attach the object (its world points at grasp time) to the gripper for CARRY."""
+        frame = self.model.frames[self.kin.frame_id(self.kin.robot.tool_frame)]
+        joint = frame.parentJoint
+        T_joint_tool = frame.placement.homogeneous
+        T_world_joint = T_world_tool @ np.linalg.inv(T_joint_tool)
+        pts_joint = (np.asarray(points_world) - T_world_joint[:3, 3]) @ T_world_joint[:3, :3]
+        self._add(_ATTACHED, convex_from_points(pts_joint), np.eye(4), joint=joint)
+
+    def detach_object(self) -> None:
+        if _ATTACHED in self._obstacles:
+            self.geom.removeGeometryObject(_ATTACHED)
+            self._reindex()
+            self._data = None
+
+    def _pair_active(self, a: int, b: int, mode: Mode) -> bool:
+        names = {i: self.geom.geometryObjects[i].name for i in (a, b)}
+        obst = {i for i in (a, b) if i >= len(self._robot_geoms)}
+        obst_names = {names[i] for i in obst}
+        if _ATTACHED in obst_names:
+            if mode is not Mode.CARRY:
+                return False
+            other = (a if names[b] == _ATTACHED else b)
+            if other in self.gripper_geoms:
+                return False  # the fingers hold it
+            if names[other] in (_OBJECT, self._support):
+                return False
+            return True
+        if _OBJECT in obst_names:
+            if mode is Mode.CARRY:
+                return False  # the object is now the attached one
+            robot = a if b in obst else b
+            return not (mode is Mode.APPROACH and robot in self.gripper_geoms)
+        return True
+
+    def _prepare(self, mode: Mode):
+        if self._data is None:
+            self._data = {}
+        if mode not in self._data:
+            data = pin.GeometryData(self.geom)
+            for k, cp in enumerate(self.geom.collisionPairs):
+                if self._pair_active(cp.first, cp.second, mode):
+                    data.activateCollisionPair(k)
+                else:
+                    data.deactivateCollisionPair(k)
+            for req in data.collisionRequests:
+                req.security_margin = self.margin
+            self._data[mode] = data
+        return self._data[mode]
+
+    def is_valid(self, q: np.ndarray, mode: Mode = Mode.TRANSIT) -> bool:
+        """True if ``q`` is within joint limits and collision-free for ``mode``."""
+        if not self.kin.within_limits(q):
+            return False
+        data = self._prepare(mode)
+        return not pin.computeCollisions(self.model, self.kin.data, self.geom, data, np.asarray(q, float), True)
+
+    def colliding_pairs(self, q: np.ndarray, mode: Mode = Mode.TRANSIT) -> list[tuple[str, str]]:
+        """Names of the colliding geometry pairs at ``q`` (for diagnostics)."""
+        data = self._prepare(mode)
+        pin.computeCollisions(self.model, self.kin.data, self.geom, data, np.asarray(q, float), False)
+        out = []
+        for k, cp in enumerate(self.geom.collisionPairs):
+            if data.activeCollisionPairs[k] and data.collisionResults[k].isCollision():
+                out.append((self.geom.geometryObjects[cp.first].name, self.geom.geometryObjects[cp.second].name))
+        return out

@@ -1,0 +1,97 @@
+"""Masked metric depth + intrinsics + camera pose -> object point cloud.
+
+Steps: erode the mask (depth edges mix object and background), drop pixels with no
+reading (0 or NaN) or out of range, back-project with the intrinsics, remove statistical
+outliers, voxel-downsample, estimate normals (oriented towards the camera), and
+farthest-point-sample to the generator's input size. The cloud is returned in the camera
+frame and the world frame; its centroid is the model's reference frame.
+
+Example::
+
+    result = observation_to_cloud(obs, PerceptionConfig(num_points=1024))
+    result.cloud_cam.points  # (1024, 3) metres, camera frame
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+import open3d as o3d
+
+from graspapp.errors import InputError
+from graspapp.types import Observation, PointCloud
+
+
+@dataclass(frozen=True)
+class PerceptionConfig:
+    num_points: int = 1024       # farthest-point sample size (the generator's input size)
+    min_points: int = 64         # fewer object points than this is an error
+    erode_px: int = 2            # mask erosion (pixels) against mixed depth at edges
+    min_depth: float = 0.1       # m
+    max_depth: float = 2.5       # m
+    voxel_size: float = 0.002    # m
+    outlier_neighbors: int = 20
+    outlier_std: float = 2.0
+    normal_radius: float = 0.012  # m
+
+
+@dataclass(frozen=True)
+class PerceptionResult:
+    cloud_cam: PointCloud      # (N, 3) camera (OpenCV optical) frame, with normals
+    cloud_world: PointCloud    # the same points in the world / robot base frame
+    T_world_cam: np.ndarray
+    mask_pixels: int           # pixels in the mask
+    valid_pixels: int          # mask pixels with a usable depth reading after erosion
+
+
+def check_depth_units(depth: np.ndarray) -> None:
+    """Metres expected; a median above 20 means millimetres were passed."""
+    vals = depth[np.isfinite(depth) & (depth > 0)]
+    if vals.size and np.median(vals) > 20.0:
+        raise InputError(f"depth looks like millimetres (median {np.median(vals):.0f}); pass metres "
+                         "(divide by 1000) or a uint16 PNG in millimetres")
+
+
+def backproject(depth: np.ndarray, pixels: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """(M, 2) integer (row, col) pixels with z-depth -> (M, 3) camera-frame points."""
+    v, u = pixels[:, 0].astype(float), pixels[:, 1].astype(float)
+    z = depth[pixels[:, 0], pixels[:, 1]].astype(float)
+    x = (u - K[0, 2]) * z / K[0, 0]
+    y = (v - K[1, 2]) * z / K[1, 1]
+    return np.stack([x, y, z], axis=1)
+
+
+def observation_to_cloud(obs: Observation, cfg: PerceptionConfig = PerceptionConfig()) -> PerceptionResult:
+    depth = np.where(np.isfinite(obs.depth), obs.depth, 0.0)
+    check_depth_units(depth)
+    mask = obs.mask
+    n_mask = int(mask.sum())
+    if n_mask < cfg.min_points:
+        raise InputError(f"mask has {n_mask} pixels; at least {cfg.min_points} are needed "
+                         "(is the object in view, and is the mask for this image?)")
+    if cfg.erode_px > 0:
+        kernel = np.ones((2 * cfg.erode_px + 1,) * 2, np.uint8)
+        eroded = cv2.erode(mask.astype(np.uint8), kernel).astype(bool)
+        if eroded.sum() >= cfg.min_points:
+            mask = eroded
+    valid = mask & (depth > cfg.min_depth) & (depth < cfg.max_depth)
+    n_valid = int(valid.sum())
+    if n_valid < cfg.min_points:
+        raise InputError(f"only {n_valid} of {n_mask} mask pixels have depth in [{cfg.min_depth}, {cfg.max_depth}] m "
+                         "(the rest are 0/NaN or out of range); check depth units and alignment")
+    pts = backproject(depth, np.argwhere(valid), obs.intrinsics.K)
+    pcd = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    pcd, _ = pcd.remove_statistical_outlier(cfg.outlier_neighbors, cfg.outlier_std)
+    pcd = pcd.voxel_down_sample(cfg.voxel_size)
+    if len(pcd.points) < cfg.min_points:
+        raise InputError(f"only {len(pcd.points)} object points remain after outlier removal; "
+                         f"need {cfg.min_points} (mask or depth too sparse)")
+    pcd.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=cfg.normal_radius, max_nn=30))
+    pcd.orient_normals_towards_camera_location(np.zeros(3))
+    if len(pcd.points) > cfg.num_points:
+        pcd = pcd.farthest_point_down_sample(cfg.num_points)
+    cloud_cam = PointCloud(np.asarray(pcd.points), "camera", np.asarray(pcd.normals))
+    return PerceptionResult(cloud_cam=cloud_cam, cloud_world=cloud_cam.transformed(obs.T_world_cam, "world"),
+                            T_world_cam=obs.T_world_cam, mask_pixels=n_mask, valid_pixels=n_valid)

@@ -1,0 +1,209 @@
+"""Robot and gripper descriptions, loaded from the top-level ``robots/`` folder.
+
+Each robot is ``robots/<name>.toml`` (joints, limits, home, tool and camera frames, camera,
+observation geometry, workcell layout) beside its URDF and SRDF; each gripper is
+``robots/grippers/<name>.toml``. Set ``GRASPAPP_ROBOTS`` to use another folder.
+
+Example::
+
+    robot = load_robot("fr3")
+    robot.gripper.max_width  # 0.08
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import os
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from graspapp.config import from_dict, read_toml
+from graspapp.errors import GraspAppError, UnknownNameError
+from graspapp.types import CameraIntrinsics
+
+CACHE_DIR = Path(os.environ.get("GRASPAPP_CACHE", Path.home() / ".cache" / "graspapp"))
+
+
+def robots_dir() -> Path:
+    env = os.environ.get("GRASPAPP_ROBOTS")
+    return Path(env) if env else Path(__file__).resolve().parent.parent / "robots"
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    """A parallel-jaw gripper in the graspapp (ACRONYM) frame: origin at the gripper base,
+    +z approach, +x closing; all lengths in metres along that frame."""
+
+    name: str
+    max_width: float
+    grasp_depth: float
+    finger_base_z: float
+    finger_tip_z: float
+    pad_z: tuple[float, float]
+    finger_thickness: float
+    finger_width: float
+    palm_size: tuple[float, float, float]
+    grasp_force: float
+    pad_friction: float
+
+
+@dataclass(frozen=True)
+class CameraSpec:
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+    near: float
+    far: float
+
+    @property
+    def intrinsics(self) -> CameraIntrinsics:
+        return CameraIntrinsics(self.fx, self.fy, self.cx, self.cy, self.width, self.height)
+
+
+@dataclass(frozen=True)
+class ObservationSpec:
+    distance: float
+    elevation_deg: float
+    azimuth_deg: float
+
+
+@dataclass(frozen=True)
+class WorkcellSpec:
+    support_xy: tuple[float, float]
+    support_size: tuple[float, float, float]
+    bin_xy: tuple[float, float]
+    bin_size: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class _RobotFile:
+    name: str
+    urdf: str
+    srdf: str
+    gripper: str
+    base_link: str
+    tool_frame: str
+    camera_frame: str
+    arm_joints: tuple[str, ...]
+    finger_joints: tuple[str, ...]
+    home: tuple[float, ...]
+    velocity_limits: tuple[float, ...]
+    acceleration_limits: tuple[float, ...]
+    jerk_limits: tuple[float, ...]
+    velocity_scale: float
+    acceleration_scale: float
+    jerk_scale: float
+    max_reach: float
+    camera: CameraSpec
+    observation: ObservationSpec
+    workcell: WorkcellSpec
+    planning_lower: tuple[float, ...] | None = None
+    planning_upper: tuple[float, ...] | None = None
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """A robot of ``robots/``: every joint array is ordered as ``arm_joints``."""
+
+    name: str
+    urdf_path: Path
+    srdf_path: Path
+    gripper: GripperSpec
+    base_link: str
+    tool_frame: str
+    camera_frame: str
+    arm_joints: tuple[str, ...]
+    finger_joints: tuple[str, ...]
+    home: np.ndarray
+    velocity_limits: np.ndarray
+    acceleration_limits: np.ndarray
+    jerk_limits: np.ndarray
+    velocity_scale: float
+    acceleration_scale: float
+    jerk_scale: float
+    max_reach: float
+    camera: CameraSpec
+    observation: ObservationSpec
+    workcell: WorkcellSpec
+    planning_lower: np.ndarray | None
+    planning_upper: np.ndarray | None
+
+    @property
+    def dof(self) -> int:
+        return len(self.arm_joints)
+
+    def resolved_urdf(self) -> Path:
+        """The URDF with ``package://`` mesh URIs made absolute (PyBullet needs that)."""
+        return resolve_package_uris(self.urdf_path)
+
+
+def list_robots() -> list[str]:
+    return sorted(p.stem for p in robots_dir().glob("*.toml"))
+
+
+def list_grippers() -> list[str]:
+    return sorted(p.stem for p in (robots_dir() / "grippers").glob("*.toml"))
+
+
+@functools.lru_cache(maxsize=None)
+def load_gripper(name: str) -> GripperSpec:
+    path = robots_dir() / "grippers" / f"{name}.toml"
+    if not path.exists():
+        raise UnknownNameError("gripper", name, list_grippers())
+    return from_dict(GripperSpec, read_toml(path), str(path))
+
+
+@functools.lru_cache(maxsize=None)
+def load_robot(name: str) -> RobotSpec:
+    path = robots_dir() / f"{name}.toml"
+    if not path.exists():
+        raise UnknownNameError("robot", name, list_robots())
+    f = from_dict(_RobotFile, read_toml(path), str(path))
+    n = len(f.arm_joints)
+    arrays = {}
+    for key in ("home", "velocity_limits", "acceleration_limits", "jerk_limits", "planning_lower", "planning_upper"):
+        v = getattr(f, key)
+        if v is not None and len(v) != n:
+            raise GraspAppError(f"{path}: {key} has {len(v)} values, expected {n} (one per arm joint)")
+        arrays[key] = None if v is None else np.asarray(v, dtype=float)
+    return RobotSpec(
+        name=f.name, urdf_path=path.parent / f.urdf, srdf_path=path.parent / f.srdf,
+        gripper=load_gripper(f.gripper), base_link=f.base_link, tool_frame=f.tool_frame,
+        camera_frame=f.camera_frame, arm_joints=f.arm_joints, finger_joints=f.finger_joints,
+        velocity_scale=f.velocity_scale, acceleration_scale=f.acceleration_scale,
+        jerk_scale=f.jerk_scale, max_reach=f.max_reach, camera=f.camera,
+        observation=f.observation, workcell=f.workcell, **arrays)
+
+
+@functools.lru_cache(maxsize=None)
+def package_share_dir() -> Path:
+    """The ``share`` folder holding example-robot-data (installed by cmeel in site-packages)."""
+    for entry in sys.path:
+        share = Path(entry) / "cmeel.prefix" / "share"
+        if (share / "example-robot-data").is_dir():
+            return share
+    raise GraspAppError("example-robot-data meshes not found; install it: pip install example-robot-data")
+
+
+def resolve_package_uris(urdf: Path) -> Path:
+    """Write (once, cached by content) a copy of ``urdf`` with absolute mesh paths."""
+    text = urdf.read_text()
+    share = package_share_dir()
+    text = re.sub(r"package://", str(share) + "/", text)
+    text = re.sub(r'filename="(?!/)([^"]+)"', lambda m: f'filename="{(urdf.parent / m.group(1)).resolve()}"', text)
+    digest = hashlib.sha1(text.encode()).hexdigest()[:12]
+    out = CACHE_DIR / "urdf" / f"{urdf.stem}-{digest}.urdf"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(".tmp")
+        tmp.write_text(text)
+        tmp.replace(out)
+    return out

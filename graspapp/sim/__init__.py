@@ -1,0 +1,1 @@
+"""PyBullet simulation: object catalogue, workcell scene, camera rendering."""

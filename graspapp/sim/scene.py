@@ -1,0 +1,162 @@
+"""The simulated workcell of a pick trial: table, support (pedestal), bin, robot, object.
+
+The robot base frame is the world frame; the table top is z = 0. The object is dropped
+onto the support in a random orientation and settles into a random stable pose.
+
+Example::
+
+    cell = Workcell(load_robot("fr3"))
+    cell.place_object(resolve_object("cylinder_can"), np.random.default_rng(3))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pybullet as pb
+from scipy.spatial.transform import Rotation
+
+from graspapp.errors import GraspAppError
+from graspapp.geometry.se3 import make_pose, pose_from_pos_quat
+from graspapp.robots import RobotSpec
+from graspapp.sim.objects import ObjectSpec, spawn_object
+
+SIM_DT = 1.0 / 240.0
+SOLVER_ITERATIONS = 150  # grasp contacts converge slowly below ~150 (see STACK.md)
+
+
+@dataclass(frozen=True)
+class Box:
+    """A static box: full extents ``size`` (3,) m, centre pose T_world_box."""
+
+    name: str
+    T_world_box: np.ndarray
+    size: tuple[float, float, float]
+
+
+class Workcell:
+    def __init__(self, robot: RobotSpec, gui: bool = False):
+        self.robot = robot
+        self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
+        kw = self.kw = dict(physicsClientId=self.client)
+        pb.setGravity(0, 0, -9.81, **kw)
+        pb.setPhysicsEngineParameter(fixedTimeStep=SIM_DT, numSolverIterations=SOLVER_ITERATIONS, **kw)
+        self.boxes = self._layout()
+        self.static_bodies = {b.name: self._static_box(b) for b in self.boxes}
+        self.robot_body = pb.loadURDF(str(robot.resolved_urdf()), [0, 0, 0], [0, 0, 0, 1], useFixedBase=True,
+                                      flags=pb.URDF_USE_INERTIA_FROM_FILE, **kw)
+        self.joint_index = {pb.getJointInfo(self.robot_body, j, **kw)[1].decode(): j
+                            for j in range(pb.getNumJoints(self.robot_body, **kw))}
+        self.link_index = {pb.getJointInfo(self.robot_body, j, **kw)[12].decode(): j
+                           for j in range(pb.getNumJoints(self.robot_body, **kw))}
+        self.object_body: int | None = None
+        self.object_spec: ObjectSpec | None = None
+
+    # -- layout -------------------------------------------------------------------------
+    def _layout(self) -> list[Box]:
+        wc = self.robot.workcell
+        sx, sy = wc.support_xy
+        ss = wc.support_size
+        bx, by = wc.bin_xy
+        bl, bw, bh = wc.bin_size
+        t = 0.01
+        return [
+            Box("table", make_pose(t=[0.45, 0.0, -0.02]), (2.2, 2.2, 0.04)),
+            Box("support", make_pose(t=[sx, sy, ss[2] / 2]), tuple(ss)),
+            Box("bin_floor", make_pose(t=[bx, by, t / 2]), (bl, bw, t)),
+            Box("bin_wall_x0", make_pose(t=[bx - bl / 2 + t / 2, by, bh / 2]), (t, bw, bh)),
+            Box("bin_wall_x1", make_pose(t=[bx + bl / 2 - t / 2, by, bh / 2]), (t, bw, bh)),
+            Box("bin_wall_y0", make_pose(t=[bx, by - bw / 2 + t / 2, bh / 2]), (bl, t, bh)),
+            Box("bin_wall_y1", make_pose(t=[bx, by + bw / 2 - t / 2, bh / 2]), (bl, t, bh)),
+        ]
+
+    def _static_box(self, box: Box) -> int:
+        half = [s / 2 for s in box.size]
+        color = {"table": (0.75, 0.72, 0.68, 1), "support": (0.35, 0.35, 0.4, 1)}.get(box.name, (0.2, 0.35, 0.6, 1))
+        col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, **self.kw)
+        vis = pb.createVisualShape(pb.GEOM_BOX, halfExtents=half, rgbaColor=color, **self.kw)
+        body = pb.createMultiBody(0, col, vis, box.T_world_box[:3, 3].tolist(), [0, 0, 0, 1], **self.kw)
+        pb.changeDynamics(body, -1, lateralFriction=0.8, **self.kw)
+        return body
+
+    @property
+    def support_top(self) -> float:
+        return float(self.robot.workcell.support_size[2])
+
+    @property
+    def support_center(self) -> np.ndarray:
+        sx, sy = self.robot.workcell.support_xy
+        return np.array([sx, sy, self.support_top])
+
+    @property
+    def place_position(self) -> np.ndarray:
+        """Where the gripper's grasp centre releases the object: above the bin centre."""
+        bx, by = self.robot.workcell.bin_xy
+        return np.array([bx, by, self.robot.workcell.bin_size[2] + 0.18])
+
+    # -- object -------------------------------------------------------------------------
+    def place_object(self, spec: ObjectSpec, rng: np.random.Generator, tries: int = 8) -> np.ndarray:
+        """Drop ``spec`` on the support in a random orientation, random yaw and offset;
+        returns the settled T_world_obj."""
+        self.remove_object()
+        for _ in range(tries):
+            R = Rotation.random(random_state=int(rng.integers(2**31)))
+            offset = rng.uniform(-0.015, 0.015, size=2)
+            pos = self.support_center + np.r_[offset, 0.12]
+            self.object_body = spawn_object(self.client, spec, make_pose(R.as_matrix(), pos))
+            self.object_spec = spec
+            lo, _ = pb.getAABB(self.object_body, **self.kw)
+            pb.resetBasePositionAndOrientation(self.object_body, pos - [0, 0, lo[2] - self.support_top - 0.005],
+                                               R.as_quat(), **self.kw)
+            if self.settle() and self.object_on_support():
+                return self.object_pose()
+            self.remove_object()
+        raise GraspAppError(f"object '{spec.name}' does not rest on the {self.robot.workcell.support_size[:2]} m "
+                            f"support in {tries} drops; it may be too large or unstable")
+
+    def remove_object(self) -> None:
+        if self.object_body is not None:
+            pb.removeBody(self.object_body, **self.kw)
+            self.object_body = None
+
+    def settle(self, max_seconds: float = 4.0) -> bool:
+        still = 0
+        for k in range(int(max_seconds / SIM_DT)):
+            pb.stepSimulation(**self.kw)
+            v, w = pb.getBaseVelocity(self.object_body, **self.kw)
+            still = still + 1 if np.linalg.norm(v) < 2e-3 and np.linalg.norm(w) < 2e-2 else 0
+            if still > 48:
+                return True
+        return False
+
+    def object_pose(self) -> np.ndarray:
+        pos, quat = pb.getBasePositionAndOrientation(self.object_body, **self.kw)
+        return pose_from_pos_quat(pos, quat)
+
+    def object_aabb(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = pb.getAABB(self.object_body, **self.kw)
+        return np.array(lo), np.array(hi)
+
+    def object_on_support(self) -> bool:
+        lo, hi = self.object_aabb()
+        c = (lo + hi) / 2
+        half = np.array(self.robot.workcell.support_size[:2]) / 2
+        return bool(lo[2] > self.support_top - 0.01 and np.all(np.abs(c[:2] - self.support_center[:2]) < half + 0.01))
+
+    def object_in_bin(self) -> bool:
+        lo, hi = self.object_aabb()
+        c = (lo + hi) / 2
+        bl, bw, bh = self.robot.workcell.bin_size
+        inside = np.abs(c[:2] - np.array(self.robot.workcell.bin_xy)) < np.array([bl, bw]) / 2 - 0.005
+        return bool(np.all(inside) and lo[2] < bh)
+
+    def contacts(self, body_a: int, body_b: int, link_a: int | None = None) -> list:
+        kw = dict(self.kw)
+        if link_a is not None:
+            kw["linkIndexA"] = link_a
+        return pb.getContactPoints(body_a, body_b, **kw)
+
+    def close(self) -> None:
+        if pb.isConnected(self.client):
+            pb.disconnect(self.client)
