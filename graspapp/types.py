@@ -255,3 +255,17 @@ class JointTrajectory:
         return replace(self, positions=np.vstack([self.positions, other.positions[1:]]),
                        velocities=np.vstack([self.velocities, other.velocities[1:]]),
                        accelerations=np.vstack([self.accelerations, other.accelerations[1:]]))
+
+
+@dataclass(frozen=True)
+class StageResult:
+    """One pipeline stage: status "ok" or a failure reason; wall-clock seconds; details."""
+
+    name: str
+    status: str
+    seconds: float
+    detail: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"

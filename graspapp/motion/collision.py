@@ -43,18 +43,16 @@ class Mode(enum.Enum):
 _OBJECT, _ATTACHED = "object", "attached"
 
 
-def convex_from_points(points: np.ndarray) -> coal.Convex:
+def convex_from_points(points: np.ndarray):
     """coal convex hull of (N, 3) points (N >= 4, not coplanar)."""
     try:
         hull = ConvexHull(points)
     except (QhullError, ValueError) as e:
         raise InputError(f"cannot build a convex hull of {len(points)} points: {e}") from None
-    verts = points[hull.vertices]
-    remap = {v: i for i, v in enumerate(hull.vertices)}
-    tris = coal.StdVec_Triangle()
-    for a, b, c in hull.simplices:
-        tris.append(coal.Triangle(remap[a], remap[b], remap[c]))
-    return coal.Convex(verts.astype(np.float64), tris)
+    verts = coal.StdVec_Vec3s()
+    for p in np.asarray(points, dtype=np.float64)[hull.vertices]:
+        verts.append(p)
+    return coal.Convex.convexHull(verts, False, "")
 
 
 class CollisionWorld:
@@ -98,7 +96,8 @@ class CollisionWorld:
         gid = self.geom.addGeometryObject(obj)
         self._obstacles[name] = gid
         for r in self._robot_geoms:
-            self.geom.addCollisionPair(pin.CollisionPair(r, gid))
+            if joint != 0 or self.geom.geometryObjects[r].parentJoint != 0:  # the fixed base rests on the table
+                self.geom.addCollisionPair(pin.CollisionPair(r, gid))
         if joint != 0:  # attached: against the other obstacles too
             for other, oid in self._obstacles.items():
                 if oid != gid and self.geom.geometryObjects[oid].parentJoint == 0:

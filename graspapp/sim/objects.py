@@ -171,7 +171,7 @@ def spawn_object(client: int, spec: ObjectSpec, T_world_obj: np.ndarray) -> int:
     else:
         col, vis = _shapes(client, spec)
         body = pb.createMultiBody(spec.mass, col, vis, pos, quat, physicsClientId=client)
-    pb.changeDynamics(body, -1, lateralFriction=spec.friction, rollingFriction=1e-4, spinningFriction=1e-3,
+    pb.changeDynamics(body, -1, lateralFriction=spec.friction, rollingFriction=2e-3, spinningFriction=2e-3,
                       physicsClientId=client)
     return body
 

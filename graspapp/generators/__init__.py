@@ -1,0 +1,9 @@
+"""Grasp generators: one contract, chosen by name from a registry.
+
+Importing this package registers the built-in backends (antipodal, file, external).
+"""
+
+from graspapp.generators.base import GraspGenerator, list_generators, make_generator, register_generator
+from graspapp.generators import antipodal, external  # noqa: F401  (registration)
+
+__all__ = ["GraspGenerator", "list_generators", "make_generator", "register_generator"]

@@ -1,0 +1,53 @@
+"""The generator contract and registry.
+
+A generator maps an object point cloud to grasps in the *same frame* as the cloud, in the
+graspapp gripper convention (see ``graspapp.geometry.gripper``)::
+
+    generate(cloud, num_grasps, *, seed, observation=None) -> GraspSet
+
+``observation`` (the masked RGB-D capture the cloud came from) is there for backends that
+want the image; most ignore it. It may return fewer than ``num_grasps`` (an analytic method can run out of candidates) but
+never more. Backends register a factory ``factory(gripper: GripperSpec, **options)``.
+
+Example::
+
+    gen = make_generator("antipodal", gripper=load_gripper("franka_hand"))
+    grasps = gen.generate(cloud, 100, seed=0)
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+
+from graspapp.errors import UnknownNameError
+from graspapp.robots import GripperSpec
+from graspapp.types import GraspSet, Observation, PointCloud
+
+_REGISTRY: dict[str, Callable[..., "GraspGenerator"]] = {}
+
+
+class GraspGenerator(ABC):
+    name: str = "?"
+    deterministic: bool = True  # same cloud + seed -> same grasps
+
+    @abstractmethod
+    def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
+                 observation: Observation | None = None) -> GraspSet: ...
+
+
+def register_generator(name: str):
+    def deco(factory):
+        _REGISTRY[name] = factory
+        return factory
+    return deco
+
+
+def list_generators() -> list[str]:
+    return sorted(_REGISTRY)
+
+
+def make_generator(name: str, gripper: GripperSpec, **options) -> GraspGenerator:
+    if name not in _REGISTRY:
+        raise UnknownNameError("generator", name, list_generators())
+    return _REGISTRY[name](gripper=gripper, **options)

@@ -1,0 +1,79 @@
+"""The one gripper convention of graspapp, converters to others, and the gripper's volume.
+
+Convention (ACRONYM, also Contact-GraspNet and GraspGen): a grasp pose T_frame_grasp
+locates the gripper *base*; +z is the approach direction, +x the closing direction (the
+line between the finger pads), y = z cross x. The grasp centre, midway between the pads,
+is at z = ``GripperSpec.grasp_depth`` (0.1034 m for the Franka hand). A parallel gripper is
+symmetric under a rotation of pi about z, so ``T`` and ``T @ Rz(pi)`` are the same grasp.
+
+Other conventions:
+  - ``franka_hand_link``: the Franka URDF ``panda_hand`` / ``fr3_hand`` link; its fingers
+    move along its y axis: T_hand = T_grasp @ Rz(-pi/2).
+  - ``tcp``: the grasp-centre frame (same axes, origin at the grasp centre), as most
+    robot controllers take it.
+
+Example::
+
+    T_hand = from_convention(poses, "acronym", "franka_hand_link", gripper)
+    centres = grasp_centres(poses, gripper)   # (N, 3)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from graspapp.errors import UnknownNameError
+from graspapp.geometry.se3 import make_pose, rot_z
+from graspapp.robots import GripperSpec
+
+CONVENTIONS = ("acronym", "contact_graspnet", "franka_hand_link", "tcp")
+
+
+def _T_grasp_conv(name: str, gripper: GripperSpec) -> np.ndarray:
+    """T_grasp_conv: the other convention's frame expressed in the graspapp frame."""
+    if name in ("acronym", "contact_graspnet"):
+        return np.eye(4)
+    if name == "franka_hand_link":
+        return make_pose(rot_z(-np.pi / 2))
+    if name == "tcp":
+        return make_pose(t=[0.0, 0.0, gripper.grasp_depth])
+    raise UnknownNameError("grasp convention", name, list(CONVENTIONS))
+
+
+def from_convention(poses: np.ndarray, src: str, dst: str, gripper: GripperSpec) -> np.ndarray:
+    """Re-express (N, 4, 4) grasp poses given in convention ``src`` in convention ``dst``."""
+    T = np.linalg.inv(_T_grasp_conv(src, gripper)) @ _T_grasp_conv(dst, gripper)
+    return np.asarray(poses) @ T
+
+
+def change_gripper(poses: np.ndarray, src: GripperSpec, dst: GripperSpec) -> np.ndarray:
+    """Poses for gripper ``src`` -> the same grasp centres and axes for gripper ``dst``."""
+    return np.asarray(poses) @ make_pose(t=[0.0, 0.0, src.grasp_depth - dst.grasp_depth])
+
+
+def grasp_centres(poses: np.ndarray, gripper: GripperSpec) -> np.ndarray:
+    """(N, 3) grasp centres of (N, 4, 4) poses, in the poses' frame."""
+    return poses[:, :3, 3] + poses[:, :3, 2] * gripper.grasp_depth
+
+
+def points_in_grasp_frames(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(G, N, 3): the (N, 3) points in each of the (G, 4, 4) grasp frames."""
+    R = poses[:, :3, :3]
+    t = poses[:, :3, 3]
+    return np.einsum("gji,gnj->gni", R, points[None, :, :] - t[:, None, :])
+
+
+def gripper_regions(local: np.ndarray, gripper: GripperSpec, open_width: float | np.ndarray,
+                    margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Masks (G, N) of points inside the gripper body (fingers at ``open_width`` + palm) and
+    inside the closing region between the fingers, for points in grasp frames (G, N, 3)."""
+    x, y, z = local[..., 0], local[..., 1], local[..., 2]
+    half = np.broadcast_to(np.asarray(open_width, dtype=float), local.shape[:1])[:, None] / 2
+    t, fw = gripper.finger_thickness, gripper.finger_width / 2 + margin
+    in_finger_z = (z > gripper.finger_base_z - margin) & (z < gripper.finger_tip_z + margin)
+    ax = np.abs(x)
+    fingers = in_finger_z & (np.abs(y) < fw) & (ax > half - margin) & (ax < half + t + margin)
+    px, py, pz = (s / 2 for s in gripper.palm_size)
+    palm = (ax < px + margin) & (np.abs(y) < py + margin) & (z > -margin) & (z < gripper.palm_size[2] + margin)
+    closing = in_finger_z & (np.abs(y) < fw) & (ax <= half - margin)
+    return fingers | palm, closing

@@ -1,0 +1,187 @@
+"""Plan a complete pick: pre-grasp, straight approach, lift, transfer above the bin.
+
+Grasps are tried in ranked order; the first with a complete valid plan wins (the paper's
+rule). Every grasp is tried in both of its symmetric forms (rotated pi about the approach
+axis), and the one nearer the current wrist configuration is preferred.
+
+Example::
+
+    planner = PickPlanner(kin, world, PlannerConfig())
+    outcome = planner.plan(q_now, grasps_world, cloud_world, place_position, support_z, seed=0)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from graspapp.geometry.se3 import make_pose, rot_z
+from graspapp.motion.collision import CollisionWorld, Mode
+from graspapp.motion.kinematics import Kinematics
+from graspapp.motion.planning import plan_rrt_connect, segment_valid
+from graspapp.motion.timing import time_parameterize
+from graspapp.types import GraspSet, JointTrajectory
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    pregrasp_offset: float = 0.10   # m back along the gripper z axis
+    lift_height: float = 0.15       # m straight up after closing
+    cartesian_step: float = 0.01    # m between IK waypoints on straight lines
+    max_grasps: int = 100           # grasps tried before giving up
+    time_budget: float = 20.0       # s for the whole search
+    rrt_timeout: float = 1.0        # s per RRTConnect query
+    ik_restarts: int = 6
+    dt: float = 0.004               # s, trajectory sample time
+    max_joint_step: float = 0.15    # rad between consecutive straight-line waypoints
+
+
+@dataclass(frozen=True)
+class PickPlan:
+    grasp_index: int                # index into the ranked GraspSet
+    T_world_grasp: np.ndarray       # (4, 4) gripper base pose actually used (tool frame)
+    width: float
+    to_pregrasp: JointTrajectory
+    approach: JointTrajectory
+    lift: JointTrajectory
+    transfer: JointTrajectory
+
+
+@dataclass
+class PlanOutcome:
+    plan: PickPlan | None
+    tried: int = 0
+    failures: dict[str, int] = field(default_factory=dict)   # per-grasp reasons
+    seconds: float = 0.0
+
+    @property
+    def reason(self) -> str:
+        """The trial-level failure reason when no plan was found."""
+        if self.tried == 0:
+            return "no grasps"
+        if self.failures.get("no IK", 0) == self.tried:
+            return "no IK"
+        return "no collision-free plan"
+
+
+class PickPlanner:
+    def __init__(self, kin: Kinematics, world: CollisionWorld, cfg: PlannerConfig = PlannerConfig()):
+        self.kin, self.world, self.cfg = kin, world, cfg
+        self.robot = kin.robot
+        r = self.robot
+        self.vmax = r.velocity_limits * r.velocity_scale
+        self.amax = r.acceleration_limits * r.acceleration_scale
+        self.jmax = r.jerk_limits * r.jerk_scale
+
+    # -- building blocks ------------------------------------------------------------------
+    def valid(self, mode: Mode):
+        return lambda q: self.world.is_valid(q, mode)
+
+    def ik(self, T: np.ndarray, seed: np.ndarray, mode: Mode, rng, restarts: int | None = None):
+        return self.kin.ik(T, self.robot.tool_frame, seed, rng=rng,
+                           restarts=self.cfg.ik_restarts if restarts is None else restarts,
+                           accept=self.valid(mode))
+
+    def cartesian_line(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray, mode: Mode, rng) -> np.ndarray | None:
+        """Joint waypoints moving the tool on the straight line T0 -> T1 (same orientation)."""
+        dist = np.linalg.norm(T1[:3, 3] - T0[:3, 3])
+        n = max(2, int(np.ceil(dist / self.cfg.cartesian_step)))
+        path = [q0]
+        for k in range(1, n + 1):
+            T = T0.copy()
+            T[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * (k / n)
+            q = self.kin.ik(T, self.robot.tool_frame, path[-1], rng=rng, restarts=0)
+            if q is None or np.abs(q - path[-1]).max() > self.cfg.max_joint_step:
+                return None
+            if not segment_valid(path[-1], q, self.valid(mode)):
+                return None
+            path.append(q)
+        return np.array(path)
+
+    def time(self, path: np.ndarray) -> JointTrajectory:
+        return time_parameterize(path, self.vmax, self.amax, self.jmax, dt=self.cfg.dt,
+                                 joint_names=self.robot.arm_joints)
+
+    def move(self, q_start, q_goal, mode: Mode, seed: int) -> JointTrajectory | None:
+        path = plan_rrt_connect(q_start, q_goal, self.valid(mode), self.kin.sample_lower, self.kin.sample_upper,
+                                seed=seed, timeout=self.cfg.rrt_timeout)
+        return None if path is None else self.time(path)
+
+    def place_configuration(self, place_position: np.ndarray, seed_q: np.ndarray, rng) -> np.ndarray | None:
+        """Gripper pointing down with its grasp centre at ``place_position``, any yaw."""
+        best = None
+        for yaw in np.linspace(0, 2 * np.pi, 8, endpoint=False):
+            R = np.diag([1.0, -1.0, -1.0]) @ rot_z(yaw)
+            T = make_pose(R, place_position - R[:, 2] * self.robot.gripper.grasp_depth)
+            q = self.kin.ik(T, self.robot.tool_frame, seed_q, rng=rng, restarts=2)
+            if q is not None and (best is None or np.abs(q - seed_q).sum() < np.abs(best - seed_q).sum()):
+                best = q
+        return best
+
+    # -- the search -----------------------------------------------------------------------
+    def plan(self, q_start: np.ndarray, grasps: GraspSet, object_points: np.ndarray, place_position: np.ndarray,
+             support_z: float, *, seed: int) -> PlanOutcome:
+        """Walk the ranked ``grasps`` (world frame, robot's gripper) and return the first
+        complete plan. ``object_points`` (N, 3) world: the observed cloud."""
+        cfg = self.cfg
+        t0 = time.perf_counter()
+        rng = np.random.default_rng(seed)
+        out = PlanOutcome(plan=None)
+        self.world.detach_object()
+        self.world.set_object(object_points, support_z)
+        for i in range(min(len(grasps), cfg.max_grasps)):
+            if time.perf_counter() - t0 > cfg.time_budget:
+                break
+            out.tried += 1
+            reason, plan = self._try(i, grasps, q_start, object_points, place_position, rng, seed)
+            if plan is not None:
+                out.plan = plan
+                break
+            out.failures[reason] = out.failures.get(reason, 0) + 1
+        self.world.detach_object()
+        out.seconds = time.perf_counter() - t0
+        return out
+
+    def _try(self, i, grasps, q_start, object_points, place_position, rng, seed):
+        cfg = self.cfg
+        candidates = []
+        for flip in (0.0, np.pi):
+            T_grasp = grasps.poses[i] @ make_pose(rot_z(flip))
+            q_grasp = self.ik(T_grasp, q_start, Mode.APPROACH, rng)
+            if q_grasp is not None:
+                candidates.append((np.abs(q_grasp - q_start).sum(), flip, T_grasp, q_grasp))
+        if not candidates:
+            return "no IK", None
+        reason = "no IK"
+        for _, _, T_grasp, q_grasp in sorted(candidates, key=lambda c: c[0]):
+            T_pre = T_grasp @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
+            q_pre = self.ik(T_pre, q_grasp, Mode.TRANSIT, rng)
+            if q_pre is None:
+                continue
+            reason = "no collision-free plan"
+            approach = self.cartesian_line(q_pre, T_pre, T_grasp, Mode.APPROACH, rng)
+            if approach is None:
+                continue
+            q_grasp = approach[-1]
+            T_lift = make_pose(t=[0.0, 0.0, cfg.lift_height]) @ T_grasp
+            self.world.attach_object(object_points, T_grasp)
+            try:
+                lift = self.cartesian_line(q_grasp, T_grasp, T_lift, Mode.CARRY, rng)
+                if lift is None:
+                    continue
+                q_place = self.place_configuration(place_position, lift[-1], rng)
+                if q_place is None or not self.world.is_valid(q_place, Mode.CARRY):
+                    continue
+                transfer = self.move(lift[-1], q_place, Mode.CARRY, seed + i)
+            finally:
+                self.world.detach_object()
+            if transfer is None:
+                continue
+            to_pre = self.move(q_start, q_pre, Mode.TRANSIT, seed + 1000 + i)
+            if to_pre is None:
+                continue
+            return "ok", PickPlan(i, T_grasp, float(grasps.widths[i]), to_pre, self.time(approach),
+                                  self.time(lift), transfer)
+        return reason, None

@@ -1,0 +1,165 @@
+"""Orchestration only: Observation -> PointCloud -> GraspSet -> ranked -> PickPlan.
+
+``Pipeline`` is built from a ``PipelineConfig`` (``configs/pipeline.toml`` plus ``--set``
+overrides) and owns the robot model, the generator, the ranker and the planner. It does
+not know whether the hardware is simulated; ``graspapp.sim.trial.run_trial`` runs it in the
+PyBullet cell.
+
+Example::
+
+    pipe = Pipeline(load_config(PipelineConfig, "configs/pipeline.toml"))
+    proposal = pipe.propose(observation, seed=0)          # perception + generation + ranking
+    outcome = pipe.plan(q_now, proposal, place_position, support_z, seed=0)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from graspapp.errors import InputError
+from graspapp.generators import make_generator
+from graspapp.geometry.gripper import change_gripper
+from graspapp.geometry.se3 import look_at, rot_z
+from graspapp.motion.collision import CollisionWorld, Mode
+from graspapp.motion.kinematics import Kinematics
+from graspapp.motion.pick_planner import PickPlanner, PlannerConfig, PlanOutcome
+from graspapp.perception import PerceptionConfig, PerceptionResult, observation_to_cloud
+from graspapp.ranking import FilterReport, filter_grasps, make_ranker
+from graspapp.robots import load_gripper, load_robot
+from graspapp.types import GraspSet, Observation, StageResult
+
+
+@dataclass(frozen=True)
+class GeneratorConfig:
+    name: str = "antipodal"
+    num_grasps: int = 100
+    options: dict = field(default_factory=dict)   # backend options (e.g. path, command)
+
+
+@dataclass(frozen=True)
+class RankingConfig:
+    name: str = "analytic"
+    threshold: float = 0.3
+    min_height: float = 0.005    # m above the table for the grasp centre
+    max_approach_up: float = 0.2
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    depth_noise: bool = True
+    gui: bool = False
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    robot: str = "fr3"
+    generator: GeneratorConfig = GeneratorConfig()
+    ranking: RankingConfig = RankingConfig()
+    perception: PerceptionConfig = PerceptionConfig()
+    planner: PlannerConfig = PlannerConfig()
+    sim: SimConfig = SimConfig()
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """Everything between the observation and planning, with per-stage results."""
+
+    perception: PerceptionResult | None
+    generated: GraspSet | None      # camera frame, as the generator returned them
+    ranked: GraspSet | None         # world frame, robot's gripper, filtered and sorted
+    filters: FilterReport | None
+    stages: list[StageResult]
+
+    @property
+    def failed(self) -> str | None:
+        return next((s.status for s in self.stages if not s.ok), None)
+
+
+class Pipeline:
+    def __init__(self, cfg: PipelineConfig = PipelineConfig()):
+        self.cfg = cfg
+        self.robot = load_robot(cfg.robot)
+        self.gripper = self.robot.gripper
+        self.kin = Kinematics(self.robot)
+        self.world = CollisionWorld(self.kin)
+        self.generator = make_generator(cfg.generator.name, gripper=self.gripper, **cfg.generator.options)
+        self.ranker = make_ranker(cfg.ranking.name, gripper=self.gripper)
+        self.planner = PickPlanner(self.kin, self.world, cfg.planner)
+
+    def add_workcell_boxes(self, boxes) -> None:
+        for b in boxes:
+            self.world.add_box(b.name, b.T_world_box, b.size, support=b.name == "support")
+
+    # -- perception, generation, ranking ------------------------------------------------
+    def propose(self, obs: Observation, *, seed: int) -> Proposal:
+        stages: list[StageResult] = []
+        t = time.perf_counter()
+        try:
+            perc = observation_to_cloud(obs, self.cfg.perception)
+        except InputError as e:
+            stages.append(StageResult("perceive", "object not visible", time.perf_counter() - t, {"error": str(e)}))
+            return Proposal(None, None, None, None, stages)
+        stages.append(StageResult("perceive", "ok", time.perf_counter() - t, {"points": len(perc.cloud_cam)}))
+
+        t = time.perf_counter()
+        generated = self.generator.generate(perc.cloud_cam, self.cfg.generator.num_grasps, seed=seed, observation=obs)
+        stages.append(StageResult("generate", "ok" if len(generated) else "no grasps", time.perf_counter() - t,
+                                  {"grasps": len(generated)}))
+        if not len(generated):
+            return Proposal(perc, generated, None, None, stages)
+
+        t = time.perf_counter()
+        world = self.to_world(generated, perc)
+        scored = self.ranker.score(perc.cloud_world, world)
+        rc = self.cfg.ranking
+        kept, report = filter_grasps(scored, perc.cloud_world, self.gripper, threshold=rc.threshold,
+                                     max_reach=self.robot.max_reach, min_height=rc.min_height,
+                                     max_approach_up=rc.max_approach_up)
+        ranked = kept.sorted()
+        status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
+        stages.append(StageResult("rank", status, time.perf_counter() - t,
+                                  {"kept": len(ranked), **{k: v for k, v in report.__dict__.items()}}))
+        return Proposal(perc, generated, ranked, report, stages)
+
+    def to_world(self, grasps: GraspSet, perc: PerceptionResult) -> GraspSet:
+        """Generator output (camera or world frame, any registered gripper) -> world frame,
+        this robot's gripper."""
+        if grasps.frame == "camera":
+            grasps = grasps.transformed(perc.T_world_cam, "world")
+        elif grasps.frame != "world":
+            raise InputError(f"generator returned grasps in frame '{grasps.frame}'; expected 'camera' or 'world'")
+        if grasps.gripper != self.gripper.name:
+            src = load_gripper(grasps.gripper)
+            grasps = GraspSet(change_gripper(grasps.poses, src, self.gripper), grasps.widths, grasps.scores,
+                              grasps.frame, self.gripper.name)
+        return grasps
+
+    # -- planning -------------------------------------------------------------------------
+    def plan(self, q_now: np.ndarray, proposal: Proposal, place_position: np.ndarray, support_z: float,
+             *, seed: int) -> PlanOutcome:
+        return self.planner.plan(q_now, proposal.ranked, proposal.perception.cloud_world.points, place_position,
+                                 support_z, seed=seed)
+
+    def observation_configuration(self, target: np.ndarray, q_seed: np.ndarray, rng) -> np.ndarray | None:
+        """Joint configuration whose camera looks at ``target`` (world) from the robot file's
+        distance and elevation, collision-free; tries rolls about the boresight and small
+        azimuth changes."""
+        spec = self.robot.observation
+        el = np.radians(spec.elevation_deg)
+        base_dir = -target[:2] / max(np.linalg.norm(target[:2]), 1e-6)
+        for daz in (0.0, 15.0, -15.0, 30.0, -30.0):
+            az = np.radians(spec.azimuth_deg - 180.0 + daz)
+            u = rot_z(az)[:2, :2] @ base_dir
+            eye = target + spec.distance * np.r_[np.cos(el) * u, np.sin(el)]
+            T_look = look_at(eye, target)
+            for roll in (0.0, np.pi / 2, -np.pi / 2, np.pi):
+                T = T_look.copy()
+                T[:3, :3] = T_look[:3, :3] @ rot_z(roll)
+                q = self.kin.ik(T, self.robot.camera_frame, q_seed, rng=rng, restarts=6,
+                                accept=lambda q: self.world.is_valid(q, Mode.TRANSIT))
+                if q is not None:
+                    return q
+        return None

@@ -1,0 +1,59 @@
+"""Grasp filters before planning: score threshold, gripper width, workspace, cloud clearance.
+
+Everything is in the world (robot base) frame. Each filter's count is reported so an empty
+result says why.
+
+Example::
+
+    kept, report = filter_grasps(grasps_world, cloud_world, gripper, threshold=0.3,
+                                 workspace_min=[...], workspace_max=[...], max_reach=0.85)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from graspapp.geometry.gripper import grasp_centres, gripper_regions, points_in_grasp_frames
+from graspapp.robots import GripperSpec
+from graspapp.types import GraspSet, PointCloud
+
+
+@dataclass(frozen=True)
+class FilterReport:
+    total: int
+    below_threshold: int
+    too_wide: int
+    outside_workspace: int
+    from_below: int
+    in_collision_with_cloud: int
+    kept: int
+
+
+def filter_grasps(grasps: GraspSet, cloud: PointCloud, gripper: GripperSpec, *, threshold: float,
+                  max_reach: float, min_height: float, max_approach_up: float = 0.2) -> tuple[GraspSet, FilterReport]:
+    """Keep grasps with score >= threshold, width within the gripper, grasp centre within
+    ``max_reach`` of the base and above ``min_height`` (m), approach not pointing upwards by
+    more than ``max_approach_up`` (z component), and no cloud point inside the open gripper."""
+    n = len(grasps)
+    if n == 0:
+        return grasps, FilterReport(0, 0, 0, 0, 0, 0, 0)
+    keep = np.ones(n, bool)
+    above = grasps.scores >= threshold
+    wide = grasps.widths > gripper.max_width
+    c = grasp_centres(grasps.poses, gripper)
+    outside = (np.linalg.norm(c, axis=1) > max_reach) | (c[:, 2] < min_height)
+    below = grasps.poses[:, 2, 2] > max_approach_up
+    collide = np.zeros(n, bool)
+    todo = np.flatnonzero(above & ~wide & ~outside & ~below)
+    for chunk in np.array_split(todo, max(1, len(todo) // 128)):
+        if len(chunk):
+            body, _ = gripper_regions(points_in_grasp_frames(grasps.poses[chunk], cloud.points), gripper,
+                                      gripper.max_width)
+            collide[chunk] = body.sum(1) > 0
+    counts = []
+    for m in (~above, wide, outside, below, collide):
+        counts.append(int((keep & m).sum()))
+        keep &= ~m
+    return grasps.select(np.flatnonzero(keep)), FilterReport(n, *counts, int(keep.sum()))

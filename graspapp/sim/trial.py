@@ -1,0 +1,135 @@
+"""A full simulated pick trial: the paper's real-robot protocol in the PyBullet cell.
+
+scene -> observe -> perceive -> generate -> rank -> plan -> execute (pre-grasp, approach,
+close, lift, transfer, release) -> judge. Each trial builds a fresh world from its seed,
+so the same seed gives the same scene, observation and (deterministic generator) outcome.
+
+Example::
+
+    result = run_trial(Pipeline(cfg), resolve_object("cylinder_can"), seed=3, out_dir=Path("out"))
+    result["success"], result["failure_reason"]
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from graspapp.execution import execute_pick
+from graspapp.geometry.se3 import invert, look_at
+from graspapp.hardware.pybullet_sim import PyBulletHardware
+from graspapp.hardware.safety import SafetyLimits
+from graspapp.motion.collision import Mode
+from graspapp.pipeline import Pipeline
+from graspapp.sim.camera import render
+from graspapp.sim.objects import ObjectSpec
+from graspapp.sim.scene import Workcell
+from graspapp.types import Observation, StageResult
+from graspapp.viz import draw_grasps, save_rgb
+
+FAILURE_REASONS = ("object not visible", "no grasps", "none above threshold", "no IK", "no collision-free plan",
+                   "collision during execution", "slipped during lift", "dropped during transfer", "missed bin")
+
+
+def _stage_dict(s: StageResult) -> dict:
+    return {"name": s.name, "status": s.status, "seconds": round(s.seconds, 4), **({"detail": s.detail} if s.detail else {})}
+
+
+def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None = None,
+              save_observation: bool = False, tag: str | None = None) -> dict:
+    """Run one trial; returns the JSON-ready record (see README, "Trial outputs")."""
+    robot = pipe.robot
+    rng = np.random.default_rng(seed)
+    stages: list[StageResult] = []
+    record = {"seed": seed, "object": obj.name, "robot": robot.name, "generator": pipe.cfg.generator.name,
+              "ranker": pipe.cfg.ranking.name, "success": False, "failure_reason": None, "chosen_grasp": None}
+    tag = tag or f"{obj.name}_s{seed}"
+    t = time.perf_counter()
+    cell = Workcell(robot, gui=pipe.cfg.sim.gui)
+    try:
+        T_world_obj = cell.place_object(obj, rng)
+        pipe.world.detach_object()
+        pipe.add_workcell_boxes(cell.boxes)
+        hw = PyBulletHardware(cell, SafetyLimits.for_robot(robot, pipe.kin),
+                              np.random.default_rng(seed + 1) if pipe.cfg.sim.depth_noise else None)
+        record["object_pose_world"] = np.round(T_world_obj, 5).tolist()
+        stages.append(StageResult("scene", "ok", time.perf_counter() - t))
+        with hw:
+            hw.arm.reset(robot.home)
+            hw.gripper.reset(robot.gripper.max_width)
+            reason = _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, tag)
+            record["failure_reason"] = reason
+            record["success"] = reason is None
+            if out_dir is not None:
+                save_rgb(out_dir / f"{tag}_end.png", _scene_picture(cell))
+    finally:
+        cell.close()
+    record["stages"] = [_stage_dict(s) for s in stages]
+    return record
+
+
+def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, tag) -> str | None:
+    robot = pipe.robot
+    # Observe: plan to the observation pose, capture.
+    t = time.perf_counter()
+    target = cell.support_center + np.array([0.0, 0.0, 0.04])
+    q_obs = pipe.observation_configuration(target, robot.home, rng)
+    traj = None if q_obs is None else pipe.planner.move(hw.arm.read_joints(), q_obs, Mode.TRANSIT, seed)
+    if traj is None:
+        stages.append(StageResult("observe", "no collision-free plan", time.perf_counter() - t,
+                                  {"error": "no reachable observation pose"}))
+        return "no collision-free plan"
+    res = hw.arm.execute(traj)
+    if not res.ok:
+        stages.append(StageResult("observe", "collision during execution", time.perf_counter() - t, {"detail": res.detail}))
+        return "collision during execution"
+    frame = hw.camera.capture()
+    obs = Observation(frame.depth, frame.labels == cell.object_body, frame.intrinsics, frame.T_world_cam, frame.rgb)
+    stages.append(StageResult("observe", "ok", time.perf_counter() - t, {"motion_seconds": round(traj.duration, 3)}))
+
+    t_obs = time.perf_counter()
+    proposal = pipe.propose(obs, seed=seed)
+    stages.extend(proposal.stages)
+    if save_observation and out_dir is not None and proposal.perception is not None:
+        p = proposal.perception
+        obs.save(out_dir / f"{tag}_observation.npz", cloud_cam=p.cloud_cam.points, cloud_world=p.cloud_world.points,
+                 normals_cam=p.cloud_cam.normals)
+    if proposal.failed:
+        if out_dir is not None:
+            save_rgb(out_dir / f"{tag}_view.png", obs.rgb)
+        return proposal.failed
+
+    t = time.perf_counter()
+    outcome = pipe.plan(hw.arm.read_joints(), proposal, cell.place_position, cell.support_top, seed=seed)
+    plan = outcome.plan
+    stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,
+                              {"tried": outcome.tried, "failures": outcome.failures}))
+    record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
+    ranked = proposal.ranked
+    if out_dir is not None:
+        save_rgb(out_dir / f"{tag}_view.png", draw_grasps(obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam), ranked,
+                                                          pipe.gripper, chosen=plan.grasp_index if plan else None))
+    if plan is None:
+        return outcome.reason
+    record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(ranked.scores[plan.grasp_index]), 4),
+                              "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
+                              "frame": "world", "convention": "acronym"}
+    exec_stages = execute_pick(hw, plan, pipe.gripper.grasp_force)
+    stages.extend(exec_stages)
+    failed = next((s.status for s in exec_stages if not s.ok), None)
+    if failed:
+        return failed
+    t = time.perf_counter()
+    cell.settle(max_seconds=2.0)
+    in_bin = cell.object_in_bin()
+    stages.append(StageResult("judge", "ok" if in_bin else "missed bin", time.perf_counter() - t))
+    return None if in_bin else "missed bin"
+
+
+def _scene_picture(cell: Workcell) -> np.ndarray:
+    """An overview of the cell from the front-right, for the report."""
+    c = (cell.support_center + np.r_[np.array(cell.robot.workcell.bin_xy), 0.0]) / 2
+    eye = c + np.array([0.9, 0.9, 0.8]) * (1.4 if cell.robot.max_reach > 1 else 1.0)
+    return render(cell.client, look_at(eye, c), cell.robot.camera).rgb
