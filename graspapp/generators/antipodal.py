@@ -21,7 +21,7 @@ import numpy as np
 
 from graspapp.errors import InputError
 from graspapp.generators.base import GraspGenerator, register_generator
-from graspapp.geometry.gripper import gripper_regions, points_in_grasp_frames
+from graspapp.geometry.gripper import gripper_regions, pads_covered, points_in_grasp_frames
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, Observation, PointCloud
 
@@ -32,13 +32,14 @@ class AntipodalGenerator(GraspGenerator):
 
     def __init__(self, gripper: GripperSpec, num_contacts: int = 160, num_rolls: int = 12,
                  depths: tuple[float, ...] = (0.0, 0.008, 0.016, 0.024), clearance: float = 0.004,
-                 column_radius: float = 0.004):
+                 margin: float = 0.003, hidden_shift: float = 0.5):
         self.gripper = gripper
         self.num_contacts = num_contacts
         self.num_rolls = num_rolls
         self.depths = depths
         self.clearance = clearance
-        self.column_radius = column_radius
+        self.margin = margin  # m of clearance kept between the open gripper and any point
+        self.hidden_shift = hidden_shift  # 0 = centre on the visible extent, 1 = half the spare opening
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
                  observation: Observation | None = None) -> GraspSet:
@@ -77,13 +78,18 @@ class AntipodalGenerator(GraspGenerator):
             s = np.einsum("knj,kj->kn", rel, xx[chunk])
             in_slab = ((np.abs(np.einsum("knj,kj->kn", rel, y[chunk])) < g.finger_width / 2)
                        & (np.abs(np.einsum("knj,kj->kn", rel, a[chunk]) - (z_lo + z_hi) / 2) < (z_hi - z_lo) / 2)
-                       & (s > -0.003) & (s < g.max_width))
+                       & (s > -0.003))
             masked = np.where(in_slab, s, -np.inf)
             s_far[chunk], far_idx[chunk] = masked.max(axis=1), masked.argmax(axis=1)
         width = s_far + 2 * self.clearance
-        keep &= np.isfinite(s_far) & (s_far > 0.004) & (width < g.max_width - 0.004)
+        keep &= np.isfinite(s_far) & (s_far > 0.004) & (width < g.max_width - 0.004)  # object must end in the hand
         antipodal = np.clip(np.einsum("kj,kj->k", nrm[far_idx], xx), -1, 1)  # n2 . x: 1 = opposed faces
-        cc = pp + xx * (s_far / 2)[:, None]
+        # Where the far face is hidden (n2 not opposed), the object likely extends past the
+        # visible s_far: shift the centre away from p1 by half the spare opening, so the far
+        # finger clears the unseen side (the coupled fingers re-centre the object on closing).
+        spare = np.clip(np.nan_to_num(g.max_width - 2 * self.clearance - s_far), 0, None)
+        shift = np.where(antipodal > 0.7, 0.0, 0.5 * spare) * self.hidden_shift
+        cc = pp + xx * (s_far / 2 + shift)[:, None]
         Rm = np.stack([xx, y, a], axis=2)                           # columns x, y, z
         best_depth = np.full(len(a), np.nan)
         for d in self.depths:                                       # deepest collision-free wins
@@ -95,8 +101,9 @@ class AntipodalGenerator(GraspGenerator):
                 T[:, :3, :3] = Rm[chunk]
                 T[:, :3, 3] = cc[chunk] + a[chunk] * (d - g.grasp_depth)
                 T[:, 3, 3] = 1
-                body, closing = gripper_regions(points_in_grasp_frames(T, pts), g, g.max_width)
-                free = (body.sum(axis=1) == 0) & (closing.sum(axis=1) >= 5)
+                local = points_in_grasp_frames(T, pts)
+                body, closing = gripper_regions(local, g, g.max_width, margin=self.margin, swept=True)
+                free = (body.sum(axis=1) == 0) & pads_covered(local, closing, g)
                 best_depth[chunk[free]] = d
         valid = np.isfinite(best_depth)
         if not valid.any():

@@ -60,20 +60,37 @@ def points_in_grasp_frames(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(G, N, 3): the (N, 3) points in each of the (G, 4, 4) grasp frames."""
     R = poses[:, :3, :3]
     t = poses[:, :3, 3]
-    return np.einsum("gji,gnj->gni", R, points[None, :, :] - t[:, None, :])
+    # p_local = R^T (p - t), as one batched matmul: (N, 3) @ (G, 3, 3) -> (G, N, 3)
+    return np.matmul(points[None, :, :], R) - np.matmul(t[:, None, :], R)
 
 
 def gripper_regions(local: np.ndarray, gripper: GripperSpec, open_width: float | np.ndarray,
-                    margin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                    margin: float = 0.0, swept: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Masks (G, N) of points inside the gripper body (fingers at ``open_width`` + palm) and
-    inside the closing region between the fingers, for points in grasp frames (G, N, 3)."""
+    inside the closing region between the fingers, for points in grasp frames (G, N, 3).
+
+    ``swept``: the body volume swept by a straight approach along +z from far back, i.e.
+    the finger and palm columns extended towards -z without bound."""
     x, y, z = local[..., 0], local[..., 1], local[..., 2]
     half = np.broadcast_to(np.asarray(open_width, dtype=float), local.shape[:1])[:, None] / 2
     t, fw = gripper.finger_thickness, gripper.finger_width / 2 + margin
-    in_finger_z = (z > gripper.finger_base_z - margin) & (z < gripper.finger_tip_z + margin)
+    below_tip = z < gripper.finger_tip_z + margin
+    in_finger_z = (z > gripper.finger_base_z - margin) & below_tip
     ax = np.abs(x)
-    fingers = in_finger_z & (np.abs(y) < fw) & (ax > half - margin) & (ax < half + t + margin)
-    px, py, pz = (s / 2 for s in gripper.palm_size)
-    palm = (ax < px + margin) & (np.abs(y) < py + margin) & (z > -margin) & (z < gripper.palm_size[2] + margin)
+    fingers = (below_tip if swept else in_finger_z) & (np.abs(y) < fw) & (ax > half - margin) & (ax < half + t + margin)
+    px, py, _ = (s / 2 for s in gripper.palm_size)
+    palm = (ax < px + margin) & (np.abs(y) < py + margin) & (z < gripper.palm_size[2] + margin)
+    if not swept:
+        palm &= z > -margin
     closing = in_finger_z & (np.abs(y) < fw) & (ax <= half - margin)
     return fingers | palm, closing
+
+
+def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5) -> np.ndarray:
+    """(G,) whether the object spans both halves of the finger pads (across y) at pad
+    height, for points in grasp frames (G, N, 3) and their closing-region mask (G, N): a
+    grasp on an object's very end or corner touches only a sliver and slips."""
+    y, z = local[..., 1], local[..., 2]
+    on_pad = closing & (z > gripper.pad_z[0]) & (z < gripper.pad_z[1])
+    q = gripper.finger_width / 4
+    return (on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)

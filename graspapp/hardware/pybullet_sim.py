@@ -24,6 +24,7 @@ from graspapp.sim.scene import SIM_DT, Workcell
 from graspapp.types import JointTrajectory
 
 TRACKING_LIMIT = 0.08  # rad: beyond this the arm is blocked (a real arm would fault)
+SETTLE_LIMIT = 0.015   # rad: a motion that ends farther than this from its goal was blocked
 CONTACT_FORCE = 2.0    # N: contact above this between arm and workcell is a collision
 
 
@@ -88,6 +89,9 @@ class PyBulletArm(Arm):
         self._hold(pos[-1])
         for _ in range(24):  # settle on the final point
             pb.stepSimulation(**self.kw)
+        err = np.abs(self.read_joints() - pos[-1]).max()
+        if err > SETTLE_LIMIT:  # blocked short of the goal by something in the way
+            return MotionResult("tracking_error", t_end, f"stopped {err:.3f} rad short of the goal")
         return MotionResult("ok", t_end)
 
 

@@ -29,7 +29,7 @@ class Mode(enum.Enum):
     """Which pairs are checked.
 
     TRANSIT: robot vs itself, the workcell and the observed object.
-    APPROACH: as TRANSIT, but the gripper may enter the object's hull (the grasp's own
+    APPROACH: as TRANSIT, but the fingers may enter the object's hull (the grasp's own
       clearance is checked against the cloud by the ranking filters).
     CARRY: the attached object rides with the gripper: robot and object vs the workcell;
       the support the object rests on is ignored for the object (it starts in contact).
@@ -64,16 +64,16 @@ class CollisionWorld:
         self._robot_geoms = list(range(len(self.geom.geometryObjects)))
         self._link_of = {i: self.model.frames[g.parentFrame].name for i, g in enumerate(self.geom.geometryObjects)}
         tool_joint = self.model.frames[kin.frame_id(kin.robot.tool_frame)].parentJoint
-        # Gripper = geometry on the last joint that is not the flange-side arm link itself.
-        self.gripper_geoms = {i for i, g in enumerate(self.geom.geometryObjects)
-                              if g.parentJoint == tool_joint and self._is_gripper_link(self._link_of[i])}
+        # Gripper = hand/gripper body and fingers on the last joint; fingers may enter the
+        # object's hull on the approach, the hand may not.
+        on_tool = [i for i, g in enumerate(self.geom.geometryObjects) if g.parentJoint == tool_joint]
+        self.finger_geoms = {i for i in on_tool if "finger" in self._link_of[i]}
+        self.gripper_geoms = self.finger_geoms | {i for i in on_tool if any(
+            k in self._link_of[i] for k in ("hand", "gripper"))}
         self._obstacles: dict[str, int] = {}
         self._support: str | None = None
         self._build_self_pairs()
         self._data = None
-
-    def _is_gripper_link(self, link: str) -> bool:
-        return "finger" in link or "hand" in link or "gripper" in link
 
     def _build_self_pairs(self):
         self.geom.addAllCollisionPairs()
@@ -154,7 +154,7 @@ class CollisionWorld:
             if mode is Mode.CARRY:
                 return False  # the object is now the attached one
             robot = a if b in obst else b
-            return not (mode is Mode.APPROACH and robot in self.gripper_geoms)
+            return not (mode is Mode.APPROACH and robot in self.finger_geoms)
         return True
 
     def _prepare(self, mode: Mode):
@@ -171,6 +171,31 @@ class CollisionWorld:
                 req.security_margin = self.margin
             self._data[mode] = data
         return self._data[mode]
+
+    def tool_pose_valid(self, T_world_tool: np.ndarray, mode: Mode = Mode.TRANSIT) -> bool:
+        """Whether the gripper (every geometry on the tool's joint: hand, fingers, camera)
+        placed at T_world_tool is clear of the static obstacles, without any IK. A cheap
+        test that rejects most infeasible grasps before IK is tried."""
+        frame = self.model.frames[self.kin.frame_id(self.kin.robot.tool_frame)]
+        T_world_joint = T_world_tool @ np.linalg.inv(frame.placement.homogeneous)
+        req, res = coal.CollisionRequest(), coal.CollisionResult()
+        req.security_margin = self.margin
+        for gi, g in enumerate(self.geom.geometryObjects[:len(self._robot_geoms)]):
+            if g.parentJoint != frame.parentJoint:
+                continue
+            Tg = T_world_joint @ g.placement.homogeneous
+            tg = coal.Transform3s(Tg[:3, :3].copy(), Tg[:3, 3].copy())
+            for name, oid in self._obstacles.items():
+                obst = self.geom.geometryObjects[oid]
+                if obst.parentJoint != 0 or (name == _OBJECT and (mode is Mode.CARRY or (
+                        mode is Mode.APPROACH and gi in self.finger_geoms))):
+                    continue
+                To = obst.placement.homogeneous
+                res.clear()
+                if coal.collide(g.geometry, tg, obst.geometry, coal.Transform3s(To[:3, :3].copy(), To[:3, 3].copy()),
+                                req, res):
+                    return False
+        return True
 
     def is_valid(self, q: np.ndarray, mode: Mode = Mode.TRANSIT) -> bool:
         """True if ``q`` is within joint limits and collision-free for ``mode``."""

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from graspapp.geometry.gripper import gripper_regions, pads_covered, points_in_grasp_frames
 from graspapp.geometry.se3 import make_pose, rot_z
 from graspapp.motion.collision import CollisionWorld, Mode
 from graspapp.motion.kinematics import Kinematics
@@ -36,6 +37,7 @@ class PlannerConfig:
     ik_restarts: int = 6
     dt: float = 0.004               # s, trajectory sample time
     max_joint_step: float = 0.15    # rad between consecutive straight-line waypoints
+    max_backoff: float = 0.03       # m a grasp may be made shallower to clear the workcell
 
 
 @dataclass(frozen=True)
@@ -120,6 +122,24 @@ class PickPlanner:
                 best = q
         return best
 
+    def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
+        """The grasp, backed off along its approach axis by up to ``max_backoff`` if the
+        gripper would otherwise touch the workcell (fingertips into the support) and the
+        object still fills the finger pads there, or None."""
+        cfg = self.cfg
+        g = self.robot.gripper
+        for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
+            T = T_grasp @ make_pose(t=[0.0, 0.0, -back])
+            if back > 0:
+                local = points_in_grasp_frames(T[None], object_points)
+                _, closing = gripper_regions(local, g, g.max_width)
+                if not pads_covered(local, closing, g)[0]:
+                    return None
+            T_pre = T @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
+            if self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre):
+                return T
+        return None
+
     # -- the search -----------------------------------------------------------------------
     def plan(self, q_start: np.ndarray, grasps: GraspSet, object_points: np.ndarray, place_position: np.ndarray,
              support_z: float, *, seed: int) -> PlanOutcome:
@@ -148,12 +168,14 @@ class PickPlanner:
         cfg = self.cfg
         candidates = []
         for flip in (0.0, np.pi):
-            T_grasp = grasps.poses[i] @ make_pose(rot_z(flip))
+            T_grasp = self._feasible_grasp_pose(grasps.poses[i] @ make_pose(rot_z(flip)), object_points)
+            if T_grasp is None:
+                continue  # the gripper itself would hit the workcell: no arm can help
             q_grasp = self.ik(T_grasp, q_start, Mode.APPROACH, rng)
             if q_grasp is not None:
                 candidates.append((np.abs(q_grasp - q_start).sum(), flip, T_grasp, q_grasp))
         if not candidates:
-            return "no IK", None
+            return "no IK", None  # no collision-free arm configuration reaches the grasp
         reason = "no IK"
         for _, _, T_grasp, q_grasp in sorted(candidates, key=lambda c: c[0]):
             T_pre = T_grasp @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])

@@ -35,7 +35,8 @@ def filter_grasps(grasps: GraspSet, cloud: PointCloud, gripper: GripperSpec, *, 
                   max_reach: float, min_height: float, max_approach_up: float = 0.2) -> tuple[GraspSet, FilterReport]:
     """Keep grasps with score >= threshold, width within the gripper, grasp centre within
     ``max_reach`` of the base and above ``min_height`` (m), approach not pointing upwards by
-    more than ``max_approach_up`` (z component), and no cloud point inside the open gripper."""
+    more than ``max_approach_up`` (z component), and no cloud point inside the open gripper or the volume
+    it sweeps on its straight approach."""
     n = len(grasps)
     if n == 0:
         return grasps, FilterReport(0, 0, 0, 0, 0, 0, 0)
@@ -50,7 +51,7 @@ def filter_grasps(grasps: GraspSet, cloud: PointCloud, gripper: GripperSpec, *, 
     for chunk in np.array_split(todo, max(1, len(todo) // 128)):
         if len(chunk):
             body, _ = gripper_regions(points_in_grasp_frames(grasps.poses[chunk], cloud.points), gripper,
-                                      gripper.max_width)
+                                      gripper.max_width, swept=True)
             collide[chunk] = body.sum(1) > 0
     counts = []
     for m in (~above, wide, outside, below, collide):
