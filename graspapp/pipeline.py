@@ -94,7 +94,10 @@ class Pipeline:
             self.world.add_box(b.name, b.T_world_box, b.size, support=b.name == "support")
 
     # -- perception, generation, ranking ------------------------------------------------
-    def propose(self, obs: Observation, *, seed: int) -> Proposal:
+    def propose(self, obs: Observation, *, seed: int, robot_frame: bool = True) -> Proposal:
+        """Perception, generation, ranking. ``robot_frame`` False: the observation's world
+        frame is not the robot base (no camera pose known), so reach, table height and
+        the approach-from-below filters are skipped."""
         stages: list[StageResult] = []
         t = time.perf_counter()
         try:
@@ -115,9 +118,9 @@ class Pipeline:
         world = self.to_world(generated, perc)
         scored = self.ranker.score(perc.cloud_world, world)
         rc = self.cfg.ranking
-        kept, report = filter_grasps(scored, perc.cloud_world, self.gripper, threshold=rc.threshold,
-                                     max_reach=self.robot.max_reach, min_height=rc.min_height,
-                                     max_approach_up=rc.max_approach_up)
+        limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up)
+                  if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
+        kept, report = filter_grasps(scored, perc.cloud_world, self.gripper, threshold=rc.threshold, **limits)
         ranked = kept.sorted()
         status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
         stages.append(StageResult("rank", status, time.perf_counter() - t,

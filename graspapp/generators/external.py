@@ -10,7 +10,8 @@ Grasp NPZ format (read by both, written by ``graspapp grasp``):
 ``T_world_cam`` and, when available, ``depth``, ``mask``, ``rgb`` and ``K``; the command must
 write the grasp NPZ to ``{output}``. A model living in its own environment is one flag away::
 
-    graspapp trial --generator external --set generator.command="conda run -n cgn python infer.py {input} {output}"
+    graspapp trial --generator external \\
+        --set 'generator.options.command=conda run -n cgn python infer.py {input} {output}'
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ class FileGenerator(GraspGenerator):
 
     def __init__(self, gripper: GripperSpec, path: str | None = None):
         if not path:
-            raise InputError("the file generator needs a path: --set generator.path=grasps.npz")
+            raise InputError("the file generator needs a path: --set generator.options.path=grasps.npz")
         self.gripper, self.path = gripper, Path(path)
         if not self.path.exists():
             raise InputError(f"grasp file '{self.path}' does not exist")
@@ -77,7 +78,7 @@ class ExternalGenerator(GraspGenerator):
     def __init__(self, gripper: GripperSpec, command: str | None = None, timeout: float = 120.0):
         if not command or "{input}" not in command or "{output}" not in command:
             raise InputError("the external generator needs a command with {input} and {output}: "
-                             "--set generator.command=\"python my_model.py {input} {output}\"")
+                             "--set 'generator.options.command=python my_model.py {input} {output}'")
         self.gripper, self.command, self.timeout = gripper, command, timeout
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,

@@ -1,0 +1,1 @@
+"""The single ``graspapp`` command: one module per verb."""

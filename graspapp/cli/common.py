@@ -1,0 +1,73 @@
+"""Shared CLI plumbing: config loading with overrides, progress lines."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from graspapp.config import apply_overrides, from_dict, read_toml, to_dict
+from graspapp.pipeline import PipelineConfig
+from graspapp.robots import robots_dir
+
+DEFAULT_CONFIG = robots_dir().parent / "configs" / "pipeline.toml"
+
+
+def add_config_args(p) -> None:
+    p.add_argument("--config", type=Path, default=None,
+                   help=f"pipeline config TOML (default: {DEFAULT_CONFIG.name} when present)")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="SECTION.KEY=VALUE",
+                   help="override a config value, e.g. --set ranking.threshold=0.4 (repeatable)")
+
+
+def pipeline_config(args, **flags) -> PipelineConfig:
+    """Config file, then --set overrides, then explicit flags (``None`` = not given)."""
+    path = args.config or (DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else None)
+    data = read_toml(path) if path else {}
+    data = apply_overrides(data, args.overrides)
+    for key, value in flags.items():
+        if value is not None:
+            node = data
+            *head, last = key.split(".")
+            for h in head:
+                node = node.setdefault(h, {})
+            node[last] = value
+    return from_dict(PipelineConfig, data, str(path or "config"))
+
+
+def config_toml(cfg: PipelineConfig) -> str:
+    """The resolved config as TOML text (saved beside every output)."""
+    def emit(d: dict, prefix: str = "") -> list[str]:
+        flat = [f"{k} = {_toml_value(v)}" for k, v in d.items() if not isinstance(v, dict)]
+        out = ([f"[{prefix}]"] if prefix and flat else []) + flat
+        for k, v in d.items():
+            if isinstance(v, dict):
+                out += [""] + emit(v, f"{prefix}.{k}" if prefix else k)
+        return out
+    return "\n".join(emit(to_dict(cfg))) + "\n"
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    return f'"{v}"'
+
+
+class Progress:
+    """One line per step on stderr: count, rate, elapsed and ETA."""
+
+    def __init__(self, total: int, label: str):
+        self.total, self.label, self.t0, self.done = total, label, time.time(), 0
+
+    def step(self, text: str) -> None:
+        self.done += 1
+        el = time.time() - self.t0
+        eta = el / self.done * (self.total - self.done)
+        print(f"[{self.label} {self.done}/{self.total}] {text}  ({el:.0f} s elapsed, ETA {eta:.0f} s)",
+              file=sys.stderr, flush=True)

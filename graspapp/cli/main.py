@@ -1,0 +1,43 @@
+"""Entry point of the ``graspapp`` command."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from graspapp import __version__
+from graspapp.errors import GraspAppError
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from graspapp.cli import grasp, info, trial
+
+    parser = argparse.ArgumentParser(prog="graspapp", description="GraspLDM grasp synthesis carried to a robot.")
+    parser.add_argument("--version", action="version", version=f"graspapp {__version__}")
+    sub = parser.add_subparsers(dest="verb", required=True)
+    trial.add_parser(sub)
+    grasp.add_parser(sub)
+    info.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        code = args.func(args)
+    except GraspAppError as e:
+        print(f"graspapp: error: {e}", file=sys.stderr)
+        code = 2
+    except KeyboardInterrupt:
+        print("graspapp: interrupted; finished work is saved, rerun the same command to resume", file=sys.stderr)
+        code = 130
+    sys.stdout.flush()
+    sys.stderr.flush()
+    # OMPL's nanobind bindings print "leaked instance" noise at interpreter exit.
+    os._exit(code or 0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,130 @@
+"""``graspapp trial``: full simulated pick trials, the paper's real-robot protocol.
+
+Writes ``DIR/trials.jsonl`` (one line per trial, appended as each finishes, so an
+interrupted run resumes), ``DIR/summary.json`` and ``DIR/config.toml``, and PNG pictures
+(camera view with the ranked grasps and the chosen one; the scene at the end).
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline_config
+from graspapp.errors import InputError
+from graspapp.sim.objects import MESH_SUFFIXES, ObjectSpec, resolve_object
+
+DEFAULT_OBJECTS = ["cylinder_can"]
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("trial", help="run simulated pick trials (PyBullet)",
+                       description="Scene -> observe -> perceive -> generate -> rank -> plan -> pick and place.")
+    p.add_argument("--robot", help="fr3 or ur10e (default: config, fr3)")
+    p.add_argument("--object", dest="objects", action="append", metavar="NAME_OR_PATH",
+                   help="built-in object name, mesh (OBJ/STL/PLY), URDF, a folder with model.urdf, or a folder "
+                        f"of such objects; repeatable (default: {', '.join(DEFAULT_OBJECTS)})")
+    p.add_argument("--generator", help="grasp generator backend (default: config, antipodal)")
+    p.add_argument("--ranker", help="grasp ranker (default: config, analytic)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first trial; trial k uses seed+k")
+    p.add_argument("--trials", type=int, default=3, help="trials (random object poses) per object")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: out/trial-<time>)")
+    p.add_argument("--save-observation", action="store_true",
+                   help="store each trial's masked depth, mask, RGB, intrinsics, camera pose and clouds (NPZ)")
+    p.add_argument("--gui", action="store_true", help="show the PyBullet window")
+    add_config_args(p)
+    p.set_defaults(func=run)
+
+
+def expand_objects(items: list[str]) -> list[ObjectSpec]:
+    specs = []
+    for item in items:
+        path = Path(item)
+        if path.is_dir() and not (path / "model.urdf").exists():
+            children = sorted(c for c in path.iterdir() if (c.is_dir() and (c / "model.urdf").exists())
+                              or c.suffix.lower() in MESH_SUFFIXES + (".urdf",))
+            if not children:
+                raise InputError(f"folder '{path}' holds no objects (meshes, URDFs or folders with model.urdf)")
+            specs += [resolve_object(str(c)) for c in children]
+        else:
+            specs.append(resolve_object(item))
+    names = [s.name for s in specs]
+    dupes = {n for n in names if names.count(n) > 1}
+    if dupes:
+        raise InputError(f"object names repeat ({', '.join(sorted(dupes))}); rename the files")
+    return specs
+
+
+def summarize(records: list[dict]) -> dict:
+    n = len(records)
+    ok = sum(r["success"] for r in records)
+    stage_times: dict[str, list[float]] = {}
+    for r in records:
+        for s in r["stages"]:
+            stage_times.setdefault(s["name"], []).append(s["seconds"])
+    per_object: dict[str, list[bool]] = {}
+    for r in records:
+        per_object.setdefault(r["object"], []).append(r["success"])
+    t2p = [r["observation_to_plan_s"] for r in records if r.get("observation_to_plan_s") is not None
+           and r["failure_reason"] not in ("no IK", "no collision-free plan")]
+    return {
+        "trials": n, "successes": ok, "success_rate": round(ok / n, 4) if n else 0.0,
+        "failures_by_reason": dict(Counter(r["failure_reason"] for r in records if not r["success"])),
+        "median_stage_seconds": {k: round(statistics.median(v), 4) for k, v in stage_times.items()},
+        "median_observation_to_plan_seconds": round(statistics.median(t2p), 4) if t2p else None,
+        "per_object_success_rate": {k: round(sum(v) / len(v), 3) for k, v in per_object.items()},
+        "robots": sorted({r["robot"] for r in records}), "generators": sorted({r["generator"] for r in records}),
+    }
+
+
+def run(args) -> int:
+    from graspapp.pipeline import Pipeline
+    from graspapp.sim.trial import run_trial
+
+    cfg = pipeline_config(args, robot=args.robot, **{"generator.name": args.generator, "ranking.name": args.ranker,
+                                                     "sim.gui": True if args.gui else None})
+    if args.trials < 1:
+        raise InputError(f"--trials must be >= 1, got {args.trials}")
+    objects = expand_objects(args.objects or DEFAULT_OBJECTS)
+    pipe = Pipeline(cfg)
+    out = args.out or Path("out") / time.strftime("trial-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "config.toml").write_text(config_toml(cfg))
+    log = out / "trials.jsonl"
+    done = {}
+    if log.exists():
+        for line in log.read_text().splitlines():
+            try:
+                r = json.loads(line)
+            except json.JSONDecodeError:
+                continue  # a line cut by an interruption: that trial reruns
+            done[(r["object"], r["seed"], r["robot"], r["generator"])] = r
+    jobs = [(o, args.seed + k) for o in objects for k in range(args.trials)]
+    progress = Progress(len(jobs), "trial")
+    records = []
+    with log.open("a") as fh:
+        for obj, seed in jobs:
+            key = (obj.name, seed, cfg.robot, cfg.generator.name)
+            if key in done:
+                records.append(done[key])
+                progress.step(f"{obj.name} seed {seed}: already in {log.name}")
+                continue
+            r = run_trial(pipe, obj, seed, out, save_observation=args.save_observation)
+            fh.write(json.dumps(r) + "\n")
+            fh.flush()
+            records.append(r)
+            rate = sum(x["success"] for x in records) / len(records)
+            progress.step(f"{obj.name} seed {seed}: {'success' if r['success'] else r['failure_reason']} "
+                          f"(success so far {rate:.0%})")
+    summary = summarize(records)
+    tmp = out / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2))
+    tmp.replace(out / "summary.json")
+    print(f"{summary['successes']}/{summary['trials']} successful ({summary['success_rate']:.0%}); "
+          f"failures: {summary['failures_by_reason'] or 'none'}")
+    print(f"median observation -> plan: {summary['median_observation_to_plan_seconds']} s; report in {out}/")
+    return 0
