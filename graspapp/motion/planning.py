@@ -19,19 +19,19 @@ from graspapp.errors import InputError
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)
 
-# Joint-space resolution of edge checks, as a fraction of the space's extent: OMPL's
-# default (1 %) let a Panda link pass through a 6 cm wall.
-EDGE_FRACTION = 0.002
+# Joint-space resolution (rad) of every edge check. OMPL's default (1 % of the space's
+# extent, ~0.13 rad on a Panda) let a link pass through a 6 cm wall.
+EDGE_RESOLUTION = 0.005
 
 
 def segment_valid(q_a: np.ndarray, q_b: np.ndarray, is_valid: Callable[[np.ndarray], bool],
-                  resolution: float = 0.01) -> bool:
+                  resolution: float = EDGE_RESOLUTION) -> bool:
     """Check the straight joint-space segment densely (``resolution`` rad max step)."""
     n = max(1, int(np.ceil(np.abs(q_b - q_a).max() / resolution)))
     return all(is_valid(q_a + (q_b - q_a) * (k / n)) for k in range(1, n + 1))
 
 
-def path_valid(path: np.ndarray, is_valid: Callable[[np.ndarray], bool], resolution: float = 0.01) -> bool:
+def path_valid(path: np.ndarray, is_valid: Callable[[np.ndarray], bool], resolution: float = EDGE_RESOLUTION) -> bool:
     return is_valid(path[0]) and all(segment_valid(a, b, is_valid, resolution) for a, b in zip(path[:-1], path[1:]))
 
 
@@ -49,14 +49,19 @@ def plan_rrt_connect(q_start: np.ndarray, q_goal: np.ndarray, is_valid: Callable
     n = len(q_start)
     lo = np.minimum(lower, np.minimum(q_start, q_goal))
     hi = np.maximum(upper, np.maximum(q_start, q_goal))
+    # OMPL seeds each new RNG from a global generator; reseeding it before building this
+    # query's planner makes the query reproducible (OMPL logs a misleading error for a
+    # second setSeed in one process, hence the muted log level).
+    ou.setLogLevel(ou.LogLevel.LOG_NONE)
     ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
+    ou.setLogLevel(ou.LogLevel.LOG_WARN)
     space = ob.RealVectorStateSpace(n)
     bounds = ob.RealVectorBounds(n)
     for i in range(n):
         bounds.setLow(i, float(lo[i]))
         bounds.setHigh(i, float(hi[i]))
     space.setBounds(bounds)
-    space.setLongestValidSegmentFraction(EDGE_FRACTION)
+    space.setLongestValidSegmentFraction(EDGE_RESOLUTION / space.getMaximumExtent())
     ss = og.SimpleSetup(space)
     ss.setStateValidityChecker(lambda s: bool(is_valid(np.array(s[0:n]))))
     si = ss.getSpaceInformation()
@@ -73,5 +78,5 @@ def plan_rrt_connect(q_start: np.ndarray, q_goal: np.ndarray, is_valid: Callable
     simplifier.reduceVertices(path)
     simplifier.partialShortcutPath(path)
     out = np.array([path.getState(i)[0:n] for i in range(path.getStateCount())])
-    # OMPL checks edges at EDGE_FRACTION of the space; re-check at a fixed 0.01 rad.
+    # Re-check the final polyline with our own interpolation (independent of OMPL's).
     return out if path_valid(out, is_valid) else None

@@ -1,0 +1,80 @@
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from graspapp.errors import InputError
+from graspapp.geometry.gripper import (change_gripper, from_convention, grasp_centres, gripper_regions,
+                                       points_in_grasp_frames)
+from graspapp.geometry.se3 import check_pose, invert, is_rigid, look_at, make_pose, pose_from_pos_quat, pose_to_pos_quat
+from graspapp.robots import load_gripper
+
+RNG = np.random.default_rng(0)
+
+
+def random_poses(n):
+    return np.stack([make_pose(Rotation.random(random_state=int(RNG.integers(1e9))).as_matrix(), RNG.normal(size=3))
+                     for _ in range(n)])
+
+
+def test_invert_is_group_inverse():
+    T = random_poses(20)
+    assert np.allclose(np.einsum("nij,njk->nik", T, invert(T)), np.eye(4), atol=1e-12)
+    assert is_rigid(invert(T)).all()
+
+
+def test_pos_quat_round_trip_uses_scalar_last():
+    T = random_poses(1)[0]
+    p, q = pose_to_pos_quat(T)
+    assert np.allclose(pose_from_pos_quat(p, q), T)
+    assert np.allclose(pose_to_pos_quat(np.eye(4))[1], [0, 0, 0, 1])
+
+
+def test_look_at_points_z_at_target():
+    T = look_at([1.0, 0.5, 0.8], [0.0, 0.0, 0.0])
+    z = T[:3, 2]
+    assert np.allclose(z, -np.array([1.0, 0.5, 0.8]) / np.linalg.norm([1.0, 0.5, 0.8]))
+    assert is_rigid(T)
+    assert T[2, 1] < 0  # image y (down) points down in the world
+
+
+def test_check_pose_rejects_bad_transforms():
+    with pytest.raises(InputError, match="rigid"):
+        check_pose(np.diag([1, 1, 2, 1.0]), "T")
+    with pytest.raises(InputError, match="shape"):
+        check_pose(np.eye(3), "T")
+
+
+@pytest.mark.parametrize("conv", ["acronym", "contact_graspnet", "franka_hand_link", "tcp"])
+def test_convention_round_trips(conv):
+    g = load_gripper("franka_hand")
+    T = random_poses(10)
+    back = from_convention(from_convention(T, "acronym", conv, g), conv, "acronym", g)
+    assert np.allclose(back, T)
+
+
+def test_franka_hand_link_relation_and_tcp():
+    g = load_gripper("franka_hand")
+    T = np.eye(4)[None]
+    hand = from_convention(T, "acronym", "franka_hand_link", g)[0]
+    # the hand link's y axis is the closing direction (+x of the graspapp frame)
+    assert np.allclose(hand[:3, 1], [1, 0, 0])
+    tcp = from_convention(T, "acronym", "tcp", g)[0]
+    assert np.allclose(tcp[:3, 3], [0, 0, 0.1034])
+
+
+def test_change_gripper_keeps_grasp_centre():
+    a, b = load_gripper("franka_hand"), load_gripper("pinch_85")
+    T = random_poses(5)
+    assert np.allclose(grasp_centres(change_gripper(T, a, b), b), grasp_centres(T, a))
+
+
+def test_gripper_regions_classify_points():
+    g = load_gripper("franka_hand")
+    pose = np.eye(4)[None]
+    pts = np.array([[0.0, 0.0, g.grasp_depth],          # between the pads
+                    [0.045, 0.0, g.grasp_depth],        # inside the +x finger at 8 cm opening
+                    [0.0, 0.0, 0.03],                   # inside the palm
+                    [0.0, 0.0, 0.2]])                   # in front of the fingertips
+    body, closing = gripper_regions(points_in_grasp_frames(pose, pts), g, g.max_width)
+    assert closing[0].tolist() == [True, False, False, False]
+    assert body[0].tolist() == [False, True, True, False]
