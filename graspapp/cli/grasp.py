@@ -91,6 +91,8 @@ def run(args) -> int:
     obs = Observation(depth, mask, K, T_world_cam, rgb)
     pipe = Pipeline(cfg)
     proposal = pipe.propose(obs, seed=args.seed, robot_frame=args.camera_pose is not None)
+    if proposal.perception is None:  # bad input, not an outcome, on this command
+        raise InputError(proposal.stages[0].detail["error"])
     for s in proposal.stages:
         print(f"{s.name:9s} {s.status:22s} {s.seconds * 1000:7.1f} ms  {s.detail}")
     if proposal.failed and proposal.ranked is None:
