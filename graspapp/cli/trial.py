@@ -16,7 +16,7 @@ from pathlib import Path
 
 from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline_config
 from graspapp.errors import InputError
-from graspapp.sim.objects import MESH_SUFFIXES, ObjectSpec, resolve_object
+from graspapp.sim.objects import MESH_SUFFIXES, ObjectSpec, list_objects, resolve_object
 
 DEFAULT_OBJECTS = ["cylinder_can"]
 
@@ -26,8 +26,8 @@ def add_parser(sub) -> None:
                        description="Scene -> observe -> perceive -> generate -> rank -> plan -> pick and place.")
     p.add_argument("--robot", help="fr3 or ur10e (default: config, fr3)")
     p.add_argument("--object", dest="objects", action="append", metavar="NAME_OR_PATH",
-                   help="built-in object name, mesh (OBJ/STL/PLY), URDF, a folder with model.urdf, or a folder "
-                        f"of such objects; repeatable (default: {', '.join(DEFAULT_OBJECTS)})")
+                   help="built-in object name, @builtin (all 16), mesh (OBJ/STL/PLY), URDF, a folder with "
+                        f"model.urdf, or a folder of such objects; repeatable (default: {', '.join(DEFAULT_OBJECTS)})")
     p.add_argument("--generator", help="grasp generator backend (default: config, antipodal)")
     p.add_argument("--ranker", help="grasp ranker (default: config, analytic)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first trial; trial k uses seed+k")
@@ -41,8 +41,12 @@ def add_parser(sub) -> None:
 
 
 def expand_objects(items: list[str]) -> list[ObjectSpec]:
+    """Names, files, folders of objects, or ``@builtin`` (the 16 built-in objects)."""
     specs = []
     for item in items:
+        if item == "@builtin":
+            specs += [resolve_object(n) for n in list_objects()]
+            continue
         path = Path(item)
         if path.is_dir() and not (path / "model.urdf").exists():
             children = sorted(c for c in path.iterdir() if (c.is_dir() and (c / "model.urdf").exists())

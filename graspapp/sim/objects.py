@@ -35,8 +35,10 @@ DEFAULT_FRICTION = 1.0
 @dataclass(frozen=True)
 class ObjectSpec:
     """shape: box (size = full extents), cylinder (radius, height), sphere (radius,),
-    capsule (radius, length of the cylinder part), mesh (collision = ``path``, a convex
-    decomposition, scaled by ``scale``) or urdf (``path``). Metres and kilograms."""
+    capsule (radius, length of the cylinder part), cone (radius, height), prism (circumradius,
+    height, sides), mesh (collision = ``path``, a convex
+    decomposition, scaled by ``scale``; None = decompose ``visual_path``, cached) or urdf
+    (``path``). Metres and kilograms."""
 
     name: str
     category: str
@@ -66,17 +68,20 @@ def _builtin() -> dict[str, ObjectSpec]:
         ObjectSpec("cylinder_thin", "bottle", "cylinder", (0.02, 0.14), mass=0.08, source=P, color=(0.2, 0.7, 0.7, 1)),
         ObjectSpec("sphere_6cm", "sphere", "sphere", (0.03,), mass=0.08, source=P, color=(0.8, 0.3, 0.6, 1)),
         ObjectSpec("capsule_bar", "handle", "capsule", (0.016, 0.12), mass=0.08, source=P, color=(0.5, 0.4, 0.8, 1)),
+        ObjectSpec("cone", "cone", "cone", (0.035, 0.09), mass=0.08, source=P, color=(0.9, 0.6, 0.1, 1)),
+        ObjectSpec("hex_prism", "prism", "prism", (0.03, 0.08, 6), mass=0.12, source=P, color=(0.4, 0.6, 0.3, 1)),
         ObjectSpec("duck", "toy", "mesh", path=_pbd("duck_vhacd.obj"), visual_path=_pbd("duck.obj"),
                    scale=0.05, mass=0.1, source="pybullet_data", color=(0.95, 0.8, 0.1, 1)),
-        ObjectSpec("teddy", "toy", "mesh", path=_pbd("teddy2_VHACD_CHs.obj"), scale=0.1, mass=0.1,
+        ObjectSpec("teddy", "toy", "mesh", path=_pbd("teddy2_VHACD_CHs.obj"), scale=0.07, mass=0.1,
                    source="pybullet_data", color=(0.6, 0.4, 0.25, 1)),
         ObjectSpec("jenga_block", "bar", "mesh", path=_pbd("jenga/jenga.obj"), mass=0.05, source="pybullet_data",
                    size=(0.15, 0.05, 0.03), color=(0.85, 0.7, 0.5, 1)),
-        ObjectSpec("mug_pb", "mug", "mesh", path=_pbd("objects/mug_col.obj"), visual_path=_pbd("objects/mug.obj"),
-                   mass=0.25, source="pybullet_data", color=(0.9, 0.2, 0.2, 1)),
-        ObjectSpec("blob_000", "random", "mesh", path=_pbd("random_urdfs/000/000.obj"), scale=0.015,
+        # pybullet_data's mug_col.obj fills the cavity: decompose the visual mesh instead.
+        ObjectSpec("mug_pb", "mug", "mesh", visual_path=_pbd("objects/mug.obj"), mass=0.25, source="pybullet_data",
+                   color=(0.9, 0.2, 0.2, 1)),
+        ObjectSpec("blob_000", "random", "mesh", path=_pbd("random_urdfs/000/000.obj"), scale=0.012,
                    mass=0.1, source="pybullet_data", color=(0.1, 0.3, 0.9, 1)),
-        ObjectSpec("blob_010", "random", "mesh", path=_pbd("random_urdfs/010/010.obj"), scale=0.015,
+        ObjectSpec("blob_010", "random", "mesh", path=_pbd("random_urdfs/010/010.obj"), scale=0.011,
                    mass=0.1, source="pybullet_data", color=(0.1, 0.6, 0.4, 1)),
     ]
     return {s.name: s for s in specs}
@@ -195,12 +200,37 @@ def _shapes(client: int, spec: ObjectSpec) -> tuple[int, int]:
         r, h = spec.size
         return (pb.createCollisionShape(pb.GEOM_CAPSULE, radius=r, height=h, **kw),
                 pb.createVisualShape(pb.GEOM_CAPSULE, radius=r, length=h, rgbaColor=c, **kw))
+    if spec.shape in ("cone", "prism"):  # convex: one hull is exact
+        path = _convex_primitive(spec)
+        return (pb.createCollisionShape(pb.GEOM_MESH, fileName=str(path), **kw),
+                pb.createVisualShape(pb.GEOM_MESH, fileName=str(path), rgbaColor=c, **kw))
     if spec.shape == "mesh":
+        collision = spec.path or convex_decomposition(spec.visual_path)  # cached after the first time
         scale = [spec.scale] * 3
         if spec.size:  # a unit mesh stretched to size (jenga.obj is a unit box)
             scale = list(spec.size)
-        col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(spec.path), meshScale=scale, **kw)
-        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(spec.visual_path or spec.path), meshScale=scale,
+        col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(collision), meshScale=scale, **kw)
+        vis = pb.createVisualShape(pb.GEOM_MESH, fileName=str(spec.visual_path or collision), meshScale=scale,
                                    rgbaColor=c, **kw)
         return col, vis
     raise InputError(f"unknown object shape '{spec.shape}'")
+
+
+def _convex_primitive(spec: ObjectSpec) -> Path:
+    """OBJ of a cone or prism (centred on its centroid), generated once into the cache."""
+    import trimesh
+
+    key = f"{spec.shape}-" + "-".join(f"{v:g}" for v in spec.size)
+    out = CACHE_DIR / "primitives" / f"{key}.obj"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if spec.shape == "cone":
+            mesh = trimesh.creation.cone(radius=spec.size[0], height=spec.size[1], sections=48)
+        else:
+            r, h, n = spec.size
+            mesh = trimesh.creation.cylinder(radius=r, height=h, sections=int(n))
+        mesh.apply_translation(-mesh.center_mass)
+        tmp = out.with_suffix(".tmp.obj")
+        mesh.export(tmp)
+        tmp.replace(out)
+    return out

@@ -138,18 +138,21 @@ class Workcell:
         lo, hi = pb.getAABB(self.object_body, **self.kw)
         return np.array(lo), np.array(hi)
 
+    def _touches(self, name: str) -> bool:
+        return bool(pb.getContactPoints(self.object_body, self.static_bodies[name], **self.kw))
+
     def object_on_support(self) -> bool:
-        lo, hi = self.object_aabb()
-        c = (lo + hi) / 2
-        half = np.array(self.robot.workcell.support_size[:2]) / 2
-        return bool(lo[2] > self.support_top - 0.01 and np.all(np.abs(c[:2] - self.support_center[:2]) < half + 0.01))
+        """Resting on the support and not touching the table (contacts, not AABBs: a
+        compound's AABB in PyBullet is loose once rotated)."""
+        return self._touches("support") and not self._touches("table")
 
     def object_in_bin(self) -> bool:
-        lo, hi = self.object_aabb()
-        c = (lo + hi) / 2
+        """The object's centre of mass is inside the bin's walls, below their top, and the
+        object touches nothing but the bin."""
+        c = np.array(pb.getBasePositionAndOrientation(self.object_body, **self.kw)[0])
         bl, bw, bh = self.robot.workcell.bin_size
-        inside = np.abs(c[:2] - np.array(self.robot.workcell.bin_xy)) < np.array([bl, bw]) / 2 - 0.005
-        return bool(np.all(inside) and lo[2] < bh)
+        inside = np.abs(c[:2] - np.array(self.robot.workcell.bin_xy)) < np.array([bl, bw]) / 2 - 0.01
+        return bool(np.all(inside) and c[2] < bh and not self._touches("table") and not self._touches("support"))
 
     def contacts(self, body_a: int, body_b: int, link_a: int | None = None) -> list:
         kw = dict(self.kw)

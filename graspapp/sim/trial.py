@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from graspapp.errors import GraspAppError
 from graspapp.execution import execute_pick
 from graspapp.geometry.se3 import invert, look_at
 from graspapp.hardware.pybullet_sim import PyBulletHardware
@@ -29,7 +30,7 @@ from graspapp.sim.scene import Workcell
 from graspapp.types import Observation, StageResult
 from graspapp.viz import draw_grasps, save_rgb
 
-FAILURE_REASONS = ("object not visible", "no grasps", "none above threshold", "no IK", "no collision-free plan",
+FAILURE_REASONS = ("object unstable on support", "object not visible", "no grasps", "none above threshold", "no IK", "no collision-free plan",
                    "collision during execution", "slipped during lift", "dropped during transfer", "missed bin")
 
 
@@ -49,7 +50,12 @@ def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None =
     t = time.perf_counter()
     cell = Workcell(robot, gui=pipe.cfg.sim.gui)
     try:
-        T_world_obj = cell.place_object(obj, rng)
+        try:
+            T_world_obj = cell.place_object(obj, rng)
+        except GraspAppError as e:  # an object that cannot rest on the support: this trial only
+            stages.append(StageResult("scene", "object unstable on support", time.perf_counter() - t, {"error": str(e)}))
+            record.update(failure_reason="object unstable on support", stages=[_stage_dict(s) for s in stages])
+            return record
         pipe.world.detach_object()
         pipe.add_workcell_boxes(cell.boxes)
         hw = PyBulletHardware(cell, SafetyLimits.for_robot(robot, pipe.kin),
