@@ -60,10 +60,13 @@ class PlanOutcome:
 
     @property
     def reason(self) -> str:
-        """The trial-level failure reason when no plan was found."""
+        """The trial-level failure reason when no plan was found: "no IK" when no grasp
+        had a collision-free IK solution although its gripper pose was clear, else "no
+        collision-free plan" (the gripper itself hits the workcell, or paths failed)."""
         if self.tried == 0:
             return "no grasps"
-        if self.failures.get("no IK", 0) == self.tried:
+        if self.failures.get("no IK", 0) > 0 and self.failures.get("no IK", 0) + self.failures.get(
+                "gripper hits workcell", 0) == self.tried:
             return "no IK"
         return "no collision-free plan"
 
@@ -167,15 +170,17 @@ class PickPlanner:
     def _try(self, i, grasps, q_start, object_points, place_position, rng, seed):
         cfg = self.cfg
         candidates = []
+        gripper_free = False
         for flip in (0.0, np.pi):
             T_grasp = self._feasible_grasp_pose(grasps.poses[i] @ make_pose(rot_z(flip)), object_points)
             if T_grasp is None:
                 continue  # the gripper itself would hit the workcell: no arm can help
+            gripper_free = True
             q_grasp = self.ik(T_grasp, q_start, Mode.APPROACH, rng)
             if q_grasp is not None:
                 candidates.append((np.abs(q_grasp - q_start).sum(), flip, T_grasp, q_grasp))
         if not candidates:
-            return "no IK", None  # no collision-free arm configuration reaches the grasp
+            return ("no IK" if gripper_free else "gripper hits workcell"), None
         reason = "no IK"
         for _, _, T_grasp, q_grasp in sorted(candidates, key=lambda c: c[0]):
             T_pre = T_grasp @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
