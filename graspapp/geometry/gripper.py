@@ -87,10 +87,13 @@ def gripper_regions(local: np.ndarray, gripper: GripperSpec, open_width: float |
 
 
 def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5) -> np.ndarray:
-    """(G,) whether the object spans both halves of the finger pads (across y) at pad
-    height, for points in grasp frames (G, N, 3) and their closing-region mask (G, N): a
-    grasp on an object's very end or corner touches only a sliver and slips."""
+    """(G,) whether the object fills the finger pads: closing-region points at pad height in
+    both halves of the pad across (y) and along (z) it, for points in grasp frames (G, N, 3)
+    and their closing-region mask (G, N). A grasp on an object's very end, corner or rim
+    touches only a sliver of the pads and slips."""
     y, z = local[..., 1], local[..., 2]
-    on_pad = closing & (z > gripper.pad_z[0]) & (z < gripper.pad_z[1])
-    q = gripper.finger_width / 4
-    return (on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)
+    lo, hi = gripper.pad_z
+    on_pad = closing & (z > lo) & (z < hi)
+    q, mid = gripper.finger_width / 4, (lo + hi) / 2
+    return ((on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)
+            & (on_pad & (z < mid)).any(1) & (on_pad & (z > mid)).any(1))

@@ -116,16 +116,22 @@ class PyBulletGripper(Gripper):
         self._command(width, 20.0)
 
     def _command(self, width: float, force: float) -> None:
+        """Each finger to width / 2, pushing with up to ``force`` N."""
         pb.setJointMotorControlArray(self.cell.robot_body, self.ids, pb.POSITION_CONTROL,
                                      targetPositions=[width / 2] * 2, forces=[force] * 2,
                                      positionGains=[0.05] * 2, **self.kw)
 
-    def _run(self, width: float, max_seconds: float = 1.5) -> None:
-        still = 0
+    def _run(self, target: float, max_seconds: float = 1.5) -> None:
+        """Step until the fingers reach ``target`` width or stall (on an object) after moving."""
+        still, moved = 0, False
         for _ in range(int(max_seconds / SIM_DT)):
             pb.stepSimulation(**self.kw)
-            v = max(abs(s[1]) for s in pb.getJointStates(self.cell.robot_body, self.ids, **self.kw))
-            still = still + 1 if v < 1e-3 else 0
+            states = pb.getJointStates(self.cell.robot_body, self.ids, **self.kw)
+            v = max(abs(st[1]) for st in states)
+            moved |= v > 5e-3
+            if abs(sum(st[0] for st in states) - target) < 5e-4:
+                break
+            still = still + 1 if (moved and v < 1e-3) else 0
             if still > 24:
                 break
 
@@ -136,8 +142,9 @@ class PyBulletGripper(Gripper):
         return self.state()
 
     def grasp(self, width: float = 0.0, force: float = 40.0, speed: float = 0.05) -> GripperState:
-        self._command(max(0.0, width - 0.01), force)
-        self._run(width)
+        target = max(0.0, width - 0.01)  # aim past the object so the force builds up
+        self._command(target, force)
+        self._run(target, max_seconds=3.0)
         return self.state()
 
     def state(self) -> GripperState:

@@ -37,7 +37,7 @@ class PlannerConfig:
     ik_restarts: int = 6
     dt: float = 0.004               # s, trajectory sample time
     max_joint_step: float = 0.15    # rad between consecutive straight-line waypoints
-    max_backoff: float = 0.03       # m a grasp may be made shallower to clear the workcell
+    max_backoff: float = 0.02       # m a grasp may be made shallower to clear the workcell
 
 
 @dataclass(frozen=True)

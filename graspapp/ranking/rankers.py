@@ -3,8 +3,9 @@ grasps in the same frame). Chosen by name like generators.
 
 - ``analytic``: geometry of the cloud between the finger pads: the fingers and palm (and
   the volume they sweep on the approach) must be clear of points, the object must span
-  both halves of the pads, and the surfaces at the two contacts should face the fingers
-  (antipodal, within the friction cone). Needs normals.
+  both halves of the pads, the surfaces at the two contacts should face the fingers
+  (antipodal), and grasps near the cloud's centroid (less torque on lift) score higher.
+  Needs normals.
 - ``generator``: keep the generator's own scores (for backends that score themselves).
 
 Example::
@@ -20,7 +21,7 @@ from collections.abc import Callable
 import numpy as np
 
 from graspapp.errors import InputError, UnknownNameError
-from graspapp.geometry.gripper import gripper_regions, pads_covered, points_in_grasp_frames
+from graspapp.geometry.gripper import grasp_centres, gripper_regions, pads_covered, points_in_grasp_frames
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, PointCloud
 
@@ -66,6 +67,9 @@ class AnalyticRanker(GraspRanker):
             return grasps
         g = self.gripper
         scores = np.zeros(len(grasps))
+        centroid = cloud.centroid
+        radius = max(float(np.linalg.norm(cloud.points - centroid, axis=1).max()), 1e-3)
+        tcp = grasp_centres(grasps.poses, g)
         for chunk in np.array_split(np.arange(len(grasps)), max(1, len(grasps) // 128)):
             local = points_in_grasp_frames(grasps.poses[chunk], cloud.points)
             body, closing = gripper_regions(local, g, g.max_width, swept=True)
@@ -82,8 +86,10 @@ class AnalyticRanker(GraspRanker):
             fill = np.clip(closing.sum(1) / self.fill_points, 0, 1)
             mid = (np.where(np.isfinite(xmin[:, 0]), xmin[:, 0], 0) + np.where(np.isfinite(xmax[:, 0]), xmax[:, 0], 0)) / 2
             centred = 1 - np.clip(np.abs(mid) / (g.max_width / 2), 0, 1)
+            # Near the centroid (a proxy for the centre of mass): less torque on the pads.
+            near = 1 - np.clip(np.linalg.norm(tcp[chunk] - centroid, axis=1) / radius, 0, 1)
             usable = (body.sum(1) == 0) & pads_covered(local, closing, g)
-            scores[chunk] = np.where(usable, 0.55 * antipodal + 0.25 * fill + 0.2 * centred, 0.0)
+            scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
         return grasps.with_scores(scores)
 
 
