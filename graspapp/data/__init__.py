@@ -1,0 +1,1 @@
+"""Grasp data: ACRONYM-format I/O (and later the physics-labelled data engine)."""

@@ -1,0 +1,136 @@
+"""ACRONYM-format grasp files: one h5 per object, read and written exactly as published.
+
+Layout (Eppner et al., ICRA 2021): ``grasps/transforms`` (N, 4, 4) float64 in the scaled
+mesh frame (mesh units x ``object/scale`` = metres, not centred), ``grasps/qualities/flex/*``
+(N,) with ``object_in_gripper`` 0/1 and the object-motion measures, ``gripper/type`` and
+``gripper/configuration``, ``object/{file, scale, mass, friction, density, com, inertia,
+volume}``. Grasp poses use the graspapp convention (it is ACRONYM's). Extra groups (such
+as ``grasps/affordance/*`` in the shared subset, or graspapp's ``grasps/regions``) are
+kept as they are.
+
+Example::
+
+    rec = read_acronym("Mug_10f6..._0.00026.h5")
+    rec.transforms.shape, rec.success.mean(), rec.mesh_path
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from graspapp.errors import InputError
+from graspapp.geometry.se3 import is_rigid
+
+QUALITY_KEYS = ("object_in_gripper", "object_motion_during_closing_angular", "object_motion_during_closing_linear",
+                "object_motion_during_shaking_angular", "object_motion_during_shaking_linear")
+
+
+@dataclass
+class AcronymRecord:
+    """One object's grasps. ``transforms`` (N, 4, 4) in the scaled mesh frame (metres);
+    ``qualities`` name -> (N,) arrays (``object_in_gripper`` is the success label)."""
+
+    transforms: np.ndarray
+    qualities: dict[str, np.ndarray]
+    mesh_file: str
+    scale: float
+    mass: float
+    friction: float
+    gripper_type: str = "panda"
+    gripper_configuration: tuple[float, ...] = (0.04,)
+    density: float | None = None
+    com: np.ndarray | None = None
+    inertia: np.ndarray | None = None
+    volume: float | None = None
+    extra: dict[str, np.ndarray] = field(default_factory=dict)   # other datasets, by h5 path
+    source: Path | None = None
+
+    @property
+    def success(self) -> np.ndarray:
+        return np.asarray(self.qualities["object_in_gripper"]).astype(bool)
+
+    @property
+    def mesh_path(self) -> Path:
+        """``object/file`` resolved against the folder above ``grasps/`` (as published)."""
+        if self.source is None:
+            return Path(self.mesh_file)
+        root = self.source.parent.parent if self.source.parent.name == "grasps" else self.source.parent
+        return root / self.mesh_file
+
+    @property
+    def mesh_id(self) -> str:
+        """The mesh's identity (file stem), the unit of train/test splits."""
+        return Path(self.mesh_file).stem
+
+
+def _str(value) -> str:
+    return value.decode() if isinstance(value, bytes) else str(value)
+
+
+def read_acronym(path: str | Path) -> AcronymRecord:
+    path = Path(path)
+    try:
+        h = h5py.File(path, "r")
+    except OSError as e:
+        raise InputError(f"cannot open ACRONYM file '{path}': {e}") from None
+    with h:
+        try:
+            T = np.asarray(h["grasps/transforms"], dtype=np.float64)
+            q = {k: np.asarray(v) for k, v in h["grasps/qualities/flex"].items()} if "grasps/qualities/flex" in h else {}
+            obj = h["object"]
+            rec = AcronymRecord(
+                transforms=T, qualities=q, mesh_file=_str(obj["file"][()]), scale=float(obj["scale"][()]),
+                mass=float(obj["mass"][()]), friction=float(obj["friction"][()]) if "friction" in obj else 1.0,
+                gripper_type=_str(h["gripper/type"][()]) if "gripper/type" in h else "panda",
+                gripper_configuration=tuple(np.atleast_1d(h["gripper/configuration"][()]).tolist())
+                if "gripper/configuration" in h else (0.04,),
+                density=float(obj["density"][()]) if "density" in obj else None,
+                com=np.asarray(obj["com"]) if "com" in obj else None,
+                inertia=np.asarray(obj["inertia"]) if "inertia" in obj else None,
+                volume=float(obj["volume"][()]) if "volume" in obj else None, source=path)
+        except KeyError as e:
+            raise InputError(f"'{path}' is not an ACRONYM grasp file: missing {e}") from None
+        # Per-grasp qualities are (N,); anything else under flex/ is kept as an extra.
+        for k in [k for k, v in rec.qualities.items() if v.shape != (len(T),)]:
+            rec.extra[f"grasps/qualities/flex/{k}"] = rec.qualities.pop(k)
+        known = {"grasps/transforms"} | {f"grasps/qualities/flex/{k}" for k in rec.qualities} | set(rec.extra)
+        h.visititems(lambda name, o: rec.extra.__setitem__(name, np.asarray(o)) if isinstance(o, h5py.Dataset)
+                     and not name.startswith(("object/", "gripper/")) and name not in known else None)
+    if T.ndim != 3 or T.shape[1:] != (4, 4):
+        raise InputError(f"'{path}': grasps/transforms has shape {T.shape}, expected (N, 4, 4)")
+    if "object_in_gripper" not in rec.qualities and rec.qualities:
+        raise InputError(f"'{path}': grasps/qualities/flex has no per-grasp object_in_gripper label")
+    return rec
+
+
+def write_acronym(path: str | Path, rec: AcronymRecord) -> None:
+    """Write ``rec`` atomically (a temporary file renamed into place)."""
+    path = Path(path)
+    T = np.asarray(rec.transforms, dtype=np.float64)
+    if T.ndim != 3 or T.shape[1:] != (4, 4) or (len(T) and not is_rigid(T).all()):
+        raise InputError(f"grasp transforms must be (N, 4, 4) rigid transforms, got {T.shape}")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".h5.tmp")
+    with h5py.File(tmp, "w") as h:
+        h["grasps/transforms"] = T
+        for k, v in rec.qualities.items():
+            h[f"grasps/qualities/flex/{k}"] = np.asarray(v)
+        h["gripper/type"] = rec.gripper_type
+        h["gripper/configuration"] = np.asarray(rec.gripper_configuration, dtype=np.float64)
+        h["object/file"] = rec.mesh_file
+        h["object/scale"] = float(rec.scale)
+        h["object/mass"] = float(rec.mass)
+        h["object/friction"] = float(rec.friction)
+        for k in ("density", "volume"):
+            if getattr(rec, k) is not None:
+                h[f"object/{k}"] = float(getattr(rec, k))
+        for k in ("com", "inertia"):
+            if getattr(rec, k) is not None:
+                h[f"object/{k}"] = np.asarray(getattr(rec, k), dtype=np.float64)
+        for name, value in rec.extra.items():
+            h[name] = value
+    tmp.replace(path)

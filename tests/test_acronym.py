@@ -1,0 +1,52 @@
+import numpy as np
+import pytest
+import trimesh
+
+from graspapp.data.acronym import AcronymRecord, read_acronym, write_acronym
+from graspapp.errors import InputError
+
+from conftest import shared_path
+
+
+def test_reads_the_published_examples():
+    folder = shared_path("acronym", "examples", "grasps")
+    mug = read_acronym(next(folder.glob("Mug_*.h5")))
+    assert mug.transforms.shape == (2000, 4, 4) and mug.gripper_type == "panda"
+    assert set(np.unique(mug.qualities["object_in_gripper"])) <= {0, 1}
+    assert 0.2 < mug.success.mean() < 0.9
+    assert mug.mesh_path.exists() and mug.mesh_id == "10f6e09036350e92b3f21f1137c3c347"
+    # successful grasp centres lie on the scaled mesh (within a few cm of its bounding box)
+    mesh = trimesh.load(mug.mesh_path, force="mesh")
+    lo, hi = mesh.bounds * mug.scale
+    T = mug.transforms[mug.success]
+    centres = T[:, :3, 3] + T[:, :3, 2] * 0.1034
+    assert ((centres > lo - 0.02) & (centres < hi + 0.02)).all(axis=1).mean() > 0.99
+
+
+def test_reads_the_affordance_subset_extras():
+    folder = shared_path("acronym", "affordance_subset", "grasps")
+    files = sorted(folder.glob("Mug_*.h5"))
+    recs = [read_acronym(f) for f in files[:10]]
+    assert all(r.mesh_path.exists() for r in recs)
+    assert any(k.startswith("grasps/affordance/") for r in recs for k in r.extra)
+
+
+def test_write_read_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    T = np.tile(np.eye(4), (5, 1, 1))
+    T[:, :3, 3] = rng.normal(size=(5, 3))
+    rec = AcronymRecord(T, {"object_in_gripper": np.array([1, 0, 1, 1, 0])}, "meshes/box.obj", 0.01, 0.2, 1.0,
+                        density=150.0, com=np.zeros(3), extra={"grasps/regions": np.array([0, 1, 2, 1, 0])})
+    write_acronym(tmp_path / "grasps" / "box.h5", rec)
+    back = read_acronym(tmp_path / "grasps" / "box.h5")
+    assert np.array_equal(back.transforms, T) and back.success.tolist() == [True, False, True, True, False]
+    assert back.mesh_file == "meshes/box.obj" and back.scale == 0.01 and back.density == 150.0
+    assert back.extra["grasps/regions"].tolist() == [0, 1, 2, 1, 0]
+    assert back.mesh_path == tmp_path / "meshes" / "box.obj"
+
+
+def test_rejects_files_that_are_not_acronym(tmp_path):
+    bad = tmp_path / "x.h5"
+    bad.write_bytes(b"not an h5 file")
+    with pytest.raises(InputError, match="cannot open"):
+        read_acronym(bad)
