@@ -106,12 +106,14 @@ class AntipodalGenerator(GraspGenerator):
         n_min = np.clip(-np.einsum("kj,kj->k", nrm[i_min], x), -1, 1)   # faces the -x finger
         n_max = np.clip(np.einsum("kj,kj->k", nrm[i_max], x), -1, 1)    # faces the +x finger
         antipodal = 0.5 * (n_min + n_max)
-        # Friction cone (half-angle atan(mu)): one contact must face its finger within the
-        # cone; the other must too, or be the edge of a face seen edge-on (|n.x| small: the
-        # face beyond it is hidden). Corner pinches (normals at ~45 deg) are rejected.
+        # Friction cone (half-angle atan(mu)): each contact must face its finger within the
+        # cone, or be the edge of a face seen edge-on (|n.x| small: the face beyond it, which
+        # the fingers will meet, is hidden). Oblique contacts, such as corner pinches with
+        # normals at ~45 deg, and surfaces facing away are rejected.
         cone = np.cos(np.arctan(g.pad_friction))
-        in_min, in_max = n_min >= cone, n_max >= cone
-        keep &= (in_min & (in_max | (np.abs(n_max) < 0.3))) | (in_max & (np.abs(n_min) < 0.3))
+        usable_min = (n_min >= cone) | (np.abs(n_min) < 0.3)
+        usable_max = (n_max >= cone) | (np.abs(n_max) < 0.3)
+        keep &= usable_min & usable_max
         # Side grasps whose far face is hidden: shift the centre away from p so the far
         # finger clears the unseen side (the coupled fingers re-centre the object).
         spare = np.clip(np.nan_to_num(g.max_width - width), 0, None)

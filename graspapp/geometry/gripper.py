@@ -86,14 +86,19 @@ def gripper_regions(local: np.ndarray, gripper: GripperSpec, open_width: float |
     return fingers | palm, closing
 
 
-def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5) -> np.ndarray:
+def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5,
+                 along: bool = False) -> np.ndarray:
     """(G,) whether the object fills the finger pads: closing-region points at pad height in
-    both halves of the pad across (y) and along (z) it, for points in grasp frames (G, N, 3)
-    and their closing-region mask (G, N). A grasp on an object's very end, corner or rim
-    touches only a sliver of the pads and slips."""
+    both halves of the pad across it (y), and with ``along`` also in both halves along it
+    (z), for points in grasp frames (G, N, 3) and their closing-region mask (G, N). A grasp
+    on an object's very end, corner or rim touches only a sliver of the pads and slips.
+    ``along`` needs the object's sides to be visible, so it suits checking a grasp that was
+    moved (backed off), not a fresh one on a single view."""
     y, z = local[..., 1], local[..., 2]
     lo, hi = gripper.pad_z
     on_pad = closing & (z > lo) & (z < hi)
     q, mid = gripper.finger_width / 4, (lo + hi) / 2
-    return ((on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)
-            & (on_pad & (z < mid)).any(1) & (on_pad & (z > mid)).any(1))
+    ok = (on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)
+    if along:
+        ok &= (on_pad & (z < mid)).any(1) & (on_pad & (z > mid)).any(1)
+    return ok

@@ -136,7 +136,7 @@ class PickPlanner:
             if back > 0:
                 local = points_in_grasp_frames(T[None], object_points)
                 _, closing = gripper_regions(local, g, g.max_width)
-                if not pads_covered(local, closing, g)[0]:
+                if not pads_covered(local, closing, g, along=True)[0]:
                     return None
             T_pre = T @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
             if self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre):
