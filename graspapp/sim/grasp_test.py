@@ -9,7 +9,7 @@ recorded: object motion relative to the gripper during closing and during shakin
 
 Example::
 
-    tester = GraspTester(load_gripper("franka_hand"), TestObject.from_mesh(path, scale))
+    tester = GraspTester(load_gripper("franka_hand"), GraspObject.from_mesh(path, scale))
     result = tester.test(T_obj_grasp)
     result.success, result.motion_shaking_linear
 """
@@ -24,7 +24,7 @@ import pybullet as pb
 
 from graspapp.geometry.se3 import invert, pose_from_pos_quat, pose_to_pos_quat
 from graspapp.robots import GripperSpec, resolve_package_uris, robots_dir
-from graspapp.sim.objects import convex_decomposition
+from graspapp.sim.objects import convex_decomposition, merged_mesh
 
 DT = 1.0 / 240.0
 
@@ -42,12 +42,13 @@ class GraspTestConfig:
     shake_cycles: int = 2            # per axis
     lift_height: float = 0.2         # m along world +z
     lift_seconds: float = 0.5
-    spawn_tolerance: float = 0.001   # m of penetration at spawn tolerated (mesh noise)
+    spawn_clearance: float = 0.002   # m the open gripper must keep from the object at spawn
+                                     # (negative: penetration tolerated)
     friction: float = 1.0            # object and pads (ACRONYM used 1.0)
 
 
 @dataclass(frozen=True)
-class TestObject:
+class GraspObject:
     """An object for grasp tests: a convex decomposition (OBJ of convex parts) at ``scale``
     with ``mass`` (kg); its frame is the mesh frame (grasps are given in it)."""
 
@@ -55,21 +56,22 @@ class TestObject:
     scale: float
     mass: float
     com: tuple[float, float, float] = (0.0, 0.0, 0.0)   # m, centre of mass in the mesh frame
+    surface_path: Path | None = None   # the exact triangle mesh, for the spawn check
 
     @classmethod
-    def from_mesh(cls, mesh: Path, scale: float, mass: float, com=None) -> "TestObject":
+    def from_mesh(cls, mesh: Path, scale: float, mass: float, com=None) -> "GraspObject":
         if com is None:
             import trimesh
 
             m = trimesh.load(mesh, force="mesh")
             com = (m.center_mass if m.is_watertight else m.convex_hull.center_mass) * scale
-        return cls(convex_decomposition(Path(mesh)), scale, mass, tuple(float(c) for c in com))
+        return cls(convex_decomposition(Path(mesh)), scale, mass, tuple(float(c) for c in com), merged_mesh(Path(mesh)))
 
 
 @dataclass(frozen=True)
 class GraspTestResult:
     success: bool
-    penetration_at_spawn: bool
+    penetration_at_spawn: bool       # closer than spawn_clearance at spawn
     motion_closing_linear: float      # m the object moved relative to the gripper while closing
     motion_closing_angular: float     # rad
     motion_shaking_linear: float      # m, while shaking and lifting
@@ -84,7 +86,7 @@ def _relative_motion(T_a: np.ndarray, T_b: np.ndarray) -> tuple[float, float]:
 
 
 class GraspTester:
-    def __init__(self, gripper: GripperSpec, obj: TestObject, cfg: GraspTestConfig = GraspTestConfig()):
+    def __init__(self, gripper: GripperSpec, obj: GraspObject, cfg: GraspTestConfig = GraspTestConfig()):
         self.gripper, self.obj, self.cfg = gripper, obj, cfg
         self.urdf = str(resolve_package_uris(robots_dir() / "grippers" / f"{gripper.name}.urdf"))
         self.client = pb.connect(pb.DIRECT)
@@ -124,6 +126,22 @@ class GraspTester:
         pb.changeConstraint(fix, pos, quat, maxForce=2000, **kw)
         return body, hand, joints, fix
 
+    def _spawn_gap(self, hand: int, body: int) -> float:
+        """Smallest distance (m, negative = penetration) between the open gripper and the
+        object's exact surface (its convex decomposition fills concavities a little)."""
+        kw = self.kw
+        target = body
+        if self.obj.surface_path is not None:
+            col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self.obj.surface_path), meshScale=[self.obj.scale] * 3,
+                                          flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, **kw)
+            target = pb.createMultiBody(0, col, -1, [0, 0, 0], [0, 0, 0, 1], **kw)
+            pb.setCollisionFilterPair(target, body, -1, -1, 0, **kw)
+        pb.performCollisionDetection(**kw)
+        gap = min((c[8] for c in pb.getClosestPoints(target, hand, distance=0.02, **kw)), default=1.0)
+        if target != body:
+            pb.removeBody(target, **kw)
+        return gap
+
     def _pose(self, body: int) -> np.ndarray:
         return pose_from_pos_quat(*pb.getBasePositionAndOrientation(body, **self.kw))
 
@@ -135,9 +153,7 @@ class GraspTester:
         """Label one grasp (4, 4) given in the object's mesh frame (metres)."""
         cfg, kw = self.cfg, self.kw
         body, hand, joints, fix = self._world(T_obj_grasp)
-        pb.performCollisionDetection(**kw)
-        depth = min((c[8] for c in pb.getContactPoints(body, hand, **kw)), default=1.0)
-        if depth < -cfg.spawn_tolerance:
+        if self._spawn_gap(hand, body) < cfg.spawn_clearance:
             return GraspTestResult(False, True, 0.0, 0.0, 0.0, 0.0, self.gripper.max_width)
         T_rel0 = invert(self._pose(hand)) @ self._pose(body)
         pb.setJointMotorControlArray(hand, joints, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],

@@ -147,17 +147,31 @@ p.vhacd(sys.argv[1], sys.argv[2], sys.argv[3], resolution=int(sys.argv[4]))
 """
 
 
-def convex_decomposition(path: Path, resolution: int = 50_000) -> Path:
-    """V-HACD compound (OBJ of convex parts) for ``path``, cached by content."""
+def _digest(path: Path, salt: str = "") -> str:
+    return hashlib.sha1(path.read_bytes() + salt.encode()).hexdigest()[:16]
+
+
+def merged_mesh(path: Path) -> Path:
+    """``path`` as one merged triangle mesh OBJ (cached): V-HACD and PyBullet's concave
+    meshes read only one object per file."""
     import trimesh
 
-    digest = hashlib.sha1(path.read_bytes() + str(resolution).encode()).hexdigest()[:16]
-    out = CACHE_DIR / "vhacd" / f"{digest}.obj"
+    out = CACHE_DIR / "meshes" / f"{_digest(path)}.obj"
+    if not out.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(".tmp.obj")
+        trimesh.load(path, force="mesh").export(tmp)
+        tmp.replace(out)
+    return out
+
+
+def convex_decomposition(path: Path, resolution: int = 50_000) -> Path:
+    """V-HACD compound (OBJ of convex parts) for ``path``, cached by content."""
+    out = CACHE_DIR / "vhacd" / f"{_digest(path, str(resolution))}.obj"
     if out.exists():
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
-    src = out.with_suffix(".in.obj")
-    trimesh.load(path, force="mesh").export(src)  # one merged object: V-HACD needs that
+    src = merged_mesh(path)
     tmp = out.with_suffix(".tmp.obj")
     r = subprocess.run([sys.executable, "-c", _VHACD_SCRIPT, str(src), str(tmp), str(out.with_suffix(".log")),
                         str(resolution)], capture_output=True, timeout=300)
