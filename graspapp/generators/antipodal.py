@@ -92,11 +92,12 @@ class AntipodalGenerator(GraspGenerator):
         s_max = np.full(len(a), -np.inf)
         i_min = np.zeros(len(a), int)
         i_max = np.zeros(len(a), int)
+        basis = np.stack([x, y, a], axis=2)                              # columns x, y, z
         for ch in _chunks(np.flatnonzero(keep)):
-            rel = pts[None] - p[ch, None]
-            s = np.einsum("knj,kj->kn", rel, x[ch])
-            slab = ((np.abs(np.einsum("knj,kj->kn", rel, y[ch])) < g.finger_width / 2)
-                    & (np.abs(np.einsum("knj,kj->kn", rel, a[ch]) - (z_lo + z_hi) / 2) < (z_hi - z_lo) / 2))
+            local = np.matmul(pts[None] - p[ch, None], basis[ch])           # (K, N, 3) about p
+            s = local[..., 0]
+            slab = ((np.abs(local[..., 1]) < g.finger_width / 2)
+                    & (np.abs(local[..., 2] - (z_lo + z_hi) / 2) < (z_hi - z_lo) / 2))
             slab &= np.where(side[ch, None], s > -0.003, True)  # side grasps: p is the near contact
             lo, hi = np.where(slab, s, np.inf), np.where(slab, s, -np.inf)
             s_min[ch], i_min[ch] = lo.min(1), lo.argmin(1)
@@ -121,13 +122,12 @@ class AntipodalGenerator(GraspGenerator):
         with np.errstate(invalid="ignore"):  # inf - inf where no slab points (not kept)
             mid = np.nan_to_num(0.5 * (s_min + s_max) + shift, posinf=0.0, neginf=0.0)
         centre = p + x * mid[:, None]
-        Rm = np.stack([x, y, a], axis=2)                                 # columns x, y, z
 
         best_depth = np.full(len(a), np.nan)
         for d in self.depths:                                            # deepest clear one wins
             for ch in _chunks(np.flatnonzero(keep)):
                 T = np.zeros((len(ch), 4, 4))
-                T[:, :3, :3] = Rm[ch]
+                T[:, :3, :3] = basis[ch]
                 T[:, :3, 3] = centre[ch] + a[ch] * (d - g.grasp_depth)
                 T[:, 3, 3] = 1
                 local = points_in_grasp_frames(T, pts)
@@ -140,7 +140,7 @@ class AntipodalGenerator(GraspGenerator):
         score = (0.45 * (0.5 + 0.5 * antipodal[sel]) + 0.3 * best_depth[sel] / max(self.depths)
                  + 0.25 * np.clip(along_view[sel], 0, 1))
         T = np.zeros((len(sel), 4, 4))
-        T[:, :3, :3] = Rm[sel]
+        T[:, :3, :3] = basis[sel]
         T[:, :3, 3] = centre[sel] + a[sel] * (best_depth[sel] - g.grasp_depth)[:, None]
         T[:, 3, 3] = 1
         pick = _diverse(T, score, num_grasps, g.grasp_depth)
