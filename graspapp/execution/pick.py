@@ -44,18 +44,14 @@ def execute_pick(hw: RobotHardware, plan: PickPlan, grasp_force: float) -> list[
     t = time.perf_counter()
     state = hw.gripper.grasp(width=0.0, force=grasp_force)
     stages.append(StageResult("close", "ok", time.perf_counter() - t, {"width": round(state.width, 4)}))
-    stages.append(_motion(hw, "lift", plan.lift))
-    if done():
-        return stages
-    if not hw.gripper.state().holding:
-        stages[-1] = StageResult("lift", "slipped during lift", stages[-1].seconds, stages[-1].detail)
-        return stages
-    stages.append(_motion(hw, "transfer", plan.transfer))
-    if done():
-        return stages
-    if not hw.gripper.state().holding:
-        stages[-1] = StageResult("transfer", "dropped during transfer", stages[-1].seconds, stages[-1].detail)
-        return stages
+    for name, traj, lost in (("lift", plan.lift, "slipped during lift"),
+                             ("transfer", plan.transfer, "dropped during transfer")):
+        stages.append(_motion(hw, name, traj))
+        if done():
+            return stages
+        if not hw.gripper.state().holding:
+            stages[-1] = StageResult(name, lost, stages[-1].seconds, stages[-1].detail)
+            return stages
     t = time.perf_counter()
     hw.gripper.move(hw.gripper.max_width)
     stages.append(StageResult("release", "ok", time.perf_counter() - t))

@@ -18,13 +18,12 @@ Example::
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 
-from graspapp.errors import UnknownNameError
+from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, Observation, PointCloud
 
-_REGISTRY: dict[str, Callable[..., "GraspGenerator"]] = {}
+REGISTRY: Registry["GraspGenerator"] = Registry("generator")
 
 
 class GraspGenerator(ABC):
@@ -36,18 +35,9 @@ class GraspGenerator(ABC):
                  observation: Observation | None = None) -> GraspSet: ...
 
 
-def register_generator(name: str):
-    def deco(factory):
-        _REGISTRY[name] = factory
-        return factory
-    return deco
-
-
-def list_generators() -> list[str]:
-    return sorted(_REGISTRY)
+register_generator = REGISTRY.register
+list_generators = REGISTRY.names
 
 
 def make_generator(name: str, gripper: GripperSpec, **options) -> GraspGenerator:
-    if name not in _REGISTRY:
-        raise UnknownNameError("generator", name, list_generators())
-    return _REGISTRY[name](gripper=gripper, **options)
+    return REGISTRY.make(name, gripper=gripper, **options)

@@ -16,16 +16,15 @@ Example::
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Callable
-
 import numpy as np
 
-from graspapp.errors import InputError, UnknownNameError
+from graspapp.errors import InputError
 from graspapp.geometry.gripper import grasp_centres, gripper_regions, pads_covered, points_in_grasp_frames
+from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, PointCloud
 
-_REGISTRY: dict[str, Callable[..., "GraspRanker"]] = {}
+REGISTRY: Registry["GraspRanker"] = Registry("ranker")
 
 
 class GraspRanker(ABC):
@@ -35,21 +34,12 @@ class GraspRanker(ABC):
     def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet: ...
 
 
-def register_ranker(name: str):
-    def deco(factory):
-        _REGISTRY[name] = factory
-        return factory
-    return deco
-
-
-def list_rankers() -> list[str]:
-    return sorted(_REGISTRY)
+register_ranker = REGISTRY.register
+list_rankers = REGISTRY.names
 
 
 def make_ranker(name: str, gripper: GripperSpec, **options) -> GraspRanker:
-    if name not in _REGISTRY:
-        raise UnknownNameError("ranker", name, list_rankers())
-    return _REGISTRY[name](gripper=gripper, **options)
+    return REGISTRY.make(name, gripper=gripper, **options)
 
 
 class AnalyticRanker(GraspRanker):
