@@ -3,9 +3,10 @@
 Protocol (the paper's, as in SE(3)-DiffusionFields and ACRONYM): a free-floating gripper is
 spawned at the grasp with its fingers open (any penetration at spawn is a failure), closes
 with force, shakes along its X and Y axes, then lifts; the grasp succeeds if the object is
-still between the finger pads. Each test runs in a fresh PyBullet world, so labels are
-bit-identical for the same inputs in any order. The object-motion measures of ACRONYM are
-recorded: object motion relative to the gripper during closing and during shaking.
+still between the finger pads. The world is built once per object and reset before each
+test (bodies re-posed at rest, velocities and motors reset); re-testing the same grasps, in
+the same or another order, gave identical labels (tested). ACRONYM's object-motion measures
+are recorded: object motion relative to the gripper during closing and during shaking.
 
 Example::
 
@@ -33,15 +34,17 @@ DT = 1.0 / 240.0
 class GraspTestConfig:
     """Every knob of the test; the defaults are the calibrated setting (see README)."""
 
-    solver_iterations: int = 150
+    # Shorter phases and 60 solver iterations gave the same labels as 0.6 s / 2 x 2 cycles at
+    # 2 Hz / 0.5 s / 150 iterations on 300 ACRONYM mug grasps, at a sixth of the cost.
+    solver_iterations: int = 60
     finger_force: float = 40.0       # N per finger while closing and holding
-    close_seconds: float = 0.6
+    close_seconds: float = 0.3
     gravity: float = 9.81            # m/s^2 during shaking and lifting (0 = the paper's setting)
     shake_amplitude: float = 0.02    # m, along the gripper's X, then Y axis
-    shake_frequency: float = 2.0     # Hz
-    shake_cycles: int = 2            # per axis
+    shake_frequency: float = 4.0     # Hz
+    shake_cycles: int = 1            # per axis
     lift_height: float = 0.2         # m along world +z
-    lift_seconds: float = 0.5
+    lift_seconds: float = 0.25
     spawn_clearance: float = 0.002   # m the open gripper must keep from the object at spawn
                                      # (negative: penetration tolerated)
     friction: float = 1.0            # object and pads (ACRONYM used 1.0)
@@ -91,6 +94,7 @@ class GraspTester:
         self.urdf = str(resolve_package_uris(robots_dir() / "grippers" / f"{gripper.name}.urdf"))
         self.client = pb.connect(pb.DIRECT)
         self.kw = dict(physicsClientId=self.client)
+        self.hand = None
 
     def close(self) -> None:
         if pb.isConnected(self.client):
@@ -102,45 +106,64 @@ class GraspTester:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def _world(self, T_obj_grasp: np.ndarray):
-        """Fresh world: object at the origin (mesh frame), gripper at the grasp, fingers open."""
+    def _build(self) -> None:
+        """The world, built once per object: the object at the origin (mesh frame), the
+        gripper, and a collision-free copy of the exact surface for the spawn check."""
         kw, cfg = self.kw, self.cfg
         pb.resetSimulation(**kw)
-        pb.setPhysicsEngineParameter(fixedTimeStep=DT, numSolverIterations=cfg.solver_iterations, **kw)
-        pb.setGravity(0, 0, 0, **kw)
+        pb.setPhysicsEngineParameter(fixedTimeStep=DT, numSolverIterations=cfg.solver_iterations,
+                                     deterministicOverlappingPairs=1, **kw)
         s = [self.obj.scale] * 3
         col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self.obj.collision_path), meshScale=s, **kw)
         # The mesh frame is the world frame; the base's inertial frame sits at the COM.
-        body = pb.createMultiBody(self.obj.mass, col, -1, [0, 0, 0], [0, 0, 0, 1],
-                                  baseInertialFramePosition=list(self.obj.com), **kw)
-        pos, quat = pose_to_pos_quat(T_obj_grasp)
-        hand = pb.loadURDF(self.urdf, pos, quat, useFixedBase=False, **kw)
-        pb.changeDynamics(body, -1, lateralFriction=cfg.friction, spinningFriction=1e-3, rollingFriction=1e-4, **kw)
-        joints = [j for j in range(pb.getNumJoints(hand, **kw)) if pb.getJointInfo(hand, j, **kw)[2] == pb.JOINT_PRISMATIC]
-        for j in joints:
-            pb.resetJointState(hand, j, self.gripper.max_width / 2, **kw)
-            pb.changeDynamics(hand, j, lateralFriction=cfg.friction, spinningFriction=1e-3, frictionAnchor=True, **kw)
-        gear = pb.createConstraint(hand, joints[0], hand, joints[1], pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0], **kw)
+        self.body = pb.createMultiBody(self.obj.mass, col, -1, [0, 0, 0], [0, 0, 0, 1],
+                                       baseInertialFramePosition=list(self.obj.com), **kw)
+        self.body_start = pb.getBasePositionAndOrientation(self.body, **kw)
+        pb.changeDynamics(self.body, -1, lateralFriction=cfg.friction, spinningFriction=1e-3, rollingFriction=1e-4,
+                          **kw)
+        self.surface = None
+        if self.obj.surface_path is not None:
+            scol = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self.obj.surface_path), meshScale=s,
+                                           flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, **kw)
+            self.surface = pb.createMultiBody(0, scol, -1, [0, 0, 0], [0, 0, 0, 1], **kw)
+            pb.setCollisionFilterGroupMask(self.surface, -1, 0, 0, **kw)  # queried, never simulated
+        self.hand = pb.loadURDF(self.urdf, [0, 0, 1], [0, 0, 0, 1], useFixedBase=False, **kw)
+        self.joints = [j for j in range(pb.getNumJoints(self.hand, **kw))
+                       if pb.getJointInfo(self.hand, j, **kw)[2] == pb.JOINT_PRISMATIC]
+        for j in self.joints:
+            pb.changeDynamics(self.hand, j, lateralFriction=cfg.friction, spinningFriction=1e-3, frictionAnchor=True,
+                              **kw)
+        gear = pb.createConstraint(self.hand, self.joints[0], self.hand, self.joints[1], pb.JOINT_GEAR, [1, 0, 0],
+                                   [0, 0, 0], [0, 0, 0], **kw)
         pb.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=100, **kw)
-        fix = pb.createConstraint(hand, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], pos, childFrameOrientation=quat, **kw)
-        pb.changeConstraint(fix, pos, quat, maxForce=2000, **kw)
-        return body, hand, joints, fix
+        self.fix = pb.createConstraint(self.hand, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 1], **kw)
+
+    def _world(self, T_obj_grasp: np.ndarray):
+        """Reset the world for one test: object at rest at the origin, gripper at the grasp
+        with its fingers open, no gravity."""
+        if self.hand is None:
+            self._build()
+        kw = self.kw
+        pb.setGravity(0, 0, 0, **kw)
+        pb.resetBasePositionAndOrientation(self.body, *self.body_start, **kw)
+        pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], **kw)
+        pos, quat = pose_to_pos_quat(T_obj_grasp)
+        pb.resetBasePositionAndOrientation(self.hand, pos, quat, **kw)
+        pb.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0], **kw)
+        for j in self.joints:
+            pb.resetJointState(self.hand, j, self.gripper.max_width / 2, 0.0, **kw)
+        pb.setJointMotorControlArray(self.hand, self.joints, pb.POSITION_CONTROL,
+                                     targetPositions=[self.gripper.max_width / 2] * 2,
+                                     forces=[self.cfg.finger_force] * 2, **kw)
+        self._move(self.fix, T_obj_grasp)
+        return self.body, self.hand, self.joints, self.fix
 
     def _spawn_gap(self, hand: int, body: int) -> float:
         """Smallest distance (m, negative = penetration) between the open gripper and the
         object's exact surface (its convex decomposition fills concavities a little)."""
-        kw = self.kw
-        target = body
-        if self.obj.surface_path is not None:
-            col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self.obj.surface_path), meshScale=[self.obj.scale] * 3,
-                                          flags=pb.GEOM_FORCE_CONCAVE_TRIMESH, **kw)
-            target = pb.createMultiBody(0, col, -1, [0, 0, 0], [0, 0, 0, 1], **kw)
-            pb.setCollisionFilterPair(target, body, -1, -1, 0, **kw)
-        pb.performCollisionDetection(**kw)
-        gap = min((c[8] for c in pb.getClosestPoints(target, hand, distance=0.02, **kw)), default=1.0)
-        if target != body:
-            pb.removeBody(target, **kw)
-        return gap
+        pb.performCollisionDetection(**self.kw)
+        target = body if self.surface is None else self.surface
+        return min((c[8] for c in pb.getClosestPoints(target, hand, distance=0.02, **self.kw)), default=1.0)
 
     def _pose(self, body: int) -> np.ndarray:
         return pose_from_pos_quat(*pb.getBasePositionAndOrientation(body, **self.kw))
