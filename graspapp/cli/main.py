@@ -11,7 +11,7 @@ from graspapp.errors import GraspAppError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from graspapp.cli import bench, grasp, info, trial
+    from graspapp.cli import bench, data, grasp, info, trial
 
     parser = argparse.ArgumentParser(prog="graspapp", description="GraspLDM grasp synthesis carried to a robot.")
     parser.add_argument("--version", action="version", version=f"graspapp {__version__}")
@@ -20,6 +20,7 @@ def build_parser() -> argparse.ArgumentParser:
     grasp.add_parser(sub)
     info.add_parser(sub)
     bench.add_parser(sub)
+    data.add_parser(sub)
     return parser
 
 

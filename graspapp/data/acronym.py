@@ -132,5 +132,8 @@ def write_acronym(path: str | Path, rec: AcronymRecord) -> None:
             if getattr(rec, k) is not None:
                 h[f"object/{k}"] = np.asarray(getattr(rec, k), dtype=np.float64)
         for name, value in rec.extra.items():
+            value = np.asarray(value)
+            if value.dtype.kind == "U":  # h5py stores text as variable-length UTF-8
+                value = value.astype(object).astype(h5py.string_dtype())
             h[name] = value
     tmp.replace(path)

@@ -158,6 +158,12 @@ class GraspTester:
         self._move(self.fix, T_obj_grasp)
         return self.body, self.hand, self.joints, self.fix
 
+    def spawn_gap(self, T_obj_grasp: np.ndarray) -> float:
+        """Clearance (m, negative = penetration) of the open gripper at the grasp: cheap,
+        no simulation, for filtering candidates before the physics test."""
+        body, hand, _, _ = self._world(T_obj_grasp)
+        return self._spawn_gap(hand, body)
+
     def _spawn_gap(self, hand: int, body: int) -> float:
         """Smallest distance (m, negative = penetration) between the open gripper and the
         object's exact surface (its convex decomposition fills concavities a little)."""

@@ -1,0 +1,74 @@
+"""``graspapp data``: generate physics-labelled ACRONYM-format grasp data, and summarise it.
+
+    graspapp data generate [--preset configs/data_default.toml] --out DIR [--workers 2] [--set key=value]
+    graspapp data stats DIR
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+from graspapp.cli.common import DEFAULT_CONFIG
+from graspapp.config import apply_overrides, from_dict, read_toml
+from graspapp.errors import InputError
+
+DEFAULT_PRESET = DEFAULT_CONFIG.parent / "data_default.toml"
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("data", help="generate and inspect grasp datasets")
+    dsub = p.add_subparsers(dest="data", required=True)
+    g = dsub.add_parser("generate", help="physics-labelled grasps for procedural objects (resumable)")
+    g.add_argument("--preset", type=Path, default=DEFAULT_PRESET, help="dataset preset TOML")
+    g.add_argument("--out", type=Path, required=True, help="dataset folder (rerun to resume)")
+    g.add_argument("--workers", type=int, default=2, help="processes (one per core)")
+    g.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a preset value, e.g. --set objects_per_family=2")
+    g.set_defaults(func=run_generate)
+    s = dsub.add_parser("stats", help="counts, positive rates and regions of a dataset")
+    s.add_argument("folder", type=Path)
+    s.set_defaults(func=run_stats)
+
+
+def run_generate(args) -> int:
+    from graspapp.data.generate import DataPreset, generate
+
+    if args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
+    preset = from_dict(DataPreset, apply_overrides(read_toml(args.preset), args.overrides), str(args.preset))
+    t0 = time.time()
+
+    def progress(done, total, rate):
+        eta = (total - done) / rate if rate > 0 else float("inf")
+        print(f"[data] {done}/{total} candidates labelled, {rate:.1f}/s, {time.time() - t0:.0f} s elapsed, "
+              f"ETA {eta:.0f} s", file=sys.stderr, flush=True)
+
+    m = generate(preset, args.out, workers=args.workers, progress=progress)
+    _print_stats(m["objects"], m["splits"])
+    return 0
+
+
+def _print_stats(objects: list[dict], splits: dict) -> None:
+    n = sum(o["grasps"] for o in objects)
+    pos = sum(o["positives"] for o in objects)
+    cats = sorted({o["category"] for o in objects})
+    print(f"{len(objects)} objects in {len(cats)} categories, {n} grasps, {pos / max(n, 1):.1%} positive; "
+          f"split {len(splits['train'])} train / {len(splits['test'])} test objects (by mesh)")
+    print(f"{'category':16s} {'objects':>7s} {'grasps':>7s} {'positive':>8s}")
+    for c in cats:
+        sel = [o for o in objects if o["category"] == c]
+        g = sum(o["grasps"] for o in sel)
+        print(f"{c:16s} {len(sel):7d} {g:7d} {sum(o['positives'] for o in sel) / max(g, 1):8.1%}")
+
+
+def run_stats(args) -> int:
+    try:
+        objects = json.loads((args.folder / "manifest.json").read_text())
+        splits = json.loads((args.folder / "splits.json").read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise InputError(f"'{args.folder}' is not a finished dataset (manifest.json/splits.json): {e}") from None
+    _print_stats(objects, splits)
+    return 0

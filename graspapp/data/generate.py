@@ -1,0 +1,199 @@
+"""The data engine job: procedural objects -> grasp candidates -> physics labels -> one
+ACRONYM-format h5 per object, a manifest and train/test splits by mesh id.
+
+Layout of a dataset folder::
+
+    meshes/<category>/<name>.obj      the object (metres, frame at the centre of its base)
+    grasps/<category>_<name>_1.0.h5   ACRONYM layout + grasps/regions (0 top, 1 body, 2 bottom)
+    work/<name>.npz                   partial labels of an object in progress (resume)
+    manifest.json, splits.json, preset.toml
+
+Every object's candidates derive from (seed, object index), so an interrupted run resumes
+exactly: finished objects are skipped, a half-labelled object continues from its last saved
+chunk, nothing is repeated or lost. Objects are spread over ``workers`` processes.
+
+Example::
+
+    generate(DataPreset(objects_per_family=2, candidates_per_object=200), Path("data/tiny"), workers=2)
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from graspapp.data.acronym import AcronymRecord, write_acronym
+from graspapp.data.objects import FAMILIES, make_object
+from graspapp.data.sampling import REGIONS, region_labels, sample_candidates
+from graspapp.errors import ConfigError
+from graspapp.robots import load_gripper
+from graspapp.sim.grasp_test import GraspObject, GraspTestConfig, GraspTester
+
+CHUNK = 100  # candidates labelled between two saves of an object's progress
+
+
+@dataclass(frozen=True)
+class DataPreset:
+    families: tuple[str, ...] = tuple(FAMILIES)
+    objects_per_family: int = 14
+    candidates_per_object: int = 1000
+    colliding_fraction: float = 0.2   # share of candidates kept that collide at spawn (negatives)
+    random_fraction: float = 0.2      # share of random (non-antipodal) candidates
+    gripper: str = "franka_hand"
+    density: float = 150.0            # kg/m^3, as ACRONYM
+    friction: float = 1.0
+    test_fraction: float = 0.2        # of meshes, per category
+    seed: int = 0
+    test: GraspTestConfig = field(default_factory=GraspTestConfig)
+
+    def __post_init__(self):
+        unknown = set(self.families) - set(FAMILIES)
+        if unknown:
+            raise ConfigError(f"unknown object families {sorted(unknown)}; valid: {sorted(FAMILIES)}")
+
+
+def object_plan(preset: DataPreset) -> list[tuple[int, str]]:
+    """(object index, family) for every object of the dataset, in a fixed order."""
+    return [(i * len(preset.families) + j, fam) for i in range(preset.objects_per_family)
+            for j, fam in enumerate(preset.families)]
+
+
+def _candidates(preset: DataPreset, mesh, tester: GraspTester, rng: np.random.Generator):
+    """Oversample, drop most spawn collisions (a ``colliding_fraction`` stays as negatives)."""
+    n = preset.candidates_per_object
+    g = tester.gripper
+    pool = sample_candidates(mesh, g, 3 * n, rng, preset.random_fraction, preset.friction)
+    gap = np.array([tester.spawn_gap(T) for T in pool])
+    colliding = gap < preset.test.spawn_clearance
+    free, hit = np.flatnonzero(~colliding), np.flatnonzero(colliding)
+    n_hit = min(len(hit), int(round(n * preset.colliding_fraction)))
+    n_free = min(len(free), n - n_hit)
+    n_hit = min(len(hit), n - n_free)  # top up with collisions if too few are free
+    keep = np.sort(np.concatenate([free[:n_free], hit[:n_hit]]))
+    return pool[keep], colliding[keep]
+
+
+def label_object(preset: DataPreset, index: int, family: str, out: Path,
+                 on_chunk: Callable[[int], None] | None = None) -> Path:
+    """Label one object (resuming from ``work/``) and write its h5; returns its path."""
+    rng = np.random.default_rng([preset.seed, index])
+    obj = make_object(family, rng, index)  # name "<family>_<index>"
+    mesh_rel = Path("meshes") / family / f"{obj.name}.obj"
+    h5 = h5_path(out, family, index)
+    if h5.exists():
+        return h5
+    (out / mesh_rel).parent.mkdir(parents=True, exist_ok=True)
+    if not (out / mesh_rel).exists():
+        obj.mesh.export(out / mesh_rel)
+    mass = max(preset.density * abs(obj.mesh.volume), 0.005)
+    gripper = load_gripper(preset.gripper)
+    work = out / "work" / f"{obj.name}.npz"
+    with GraspTester(gripper, GraspObject.from_mesh(out / mesh_rel, 1.0, mass), preset.test) as tester:
+        if work.exists():
+            w = np.load(work)
+            T, colliding, labels = w["T"], w["colliding"], list(w["labels"])
+        else:
+            T, colliding = _candidates(preset, obj.mesh, tester, rng)
+            labels = []
+        while len(labels) < len(T):
+            for k in range(len(labels), min(len(T), len(labels) + CHUNK)):
+                if colliding[k]:
+                    labels.append((0.0, 1.0, 0.0, 0.0, 0.0, 0.0))
+                else:
+                    r = tester.test(T[k])
+                    labels.append((float(r.success), float(r.penetration_at_spawn), r.motion_closing_linear,
+                                   r.motion_closing_angular, r.motion_shaking_linear, r.motion_shaking_angular))
+            work.parent.mkdir(parents=True, exist_ok=True)
+            tmp = work.with_suffix(".tmp.npz")
+            np.savez(tmp, T=T, colliding=colliding, labels=np.array(labels))
+            tmp.replace(work)
+            if on_chunk:
+                on_chunk(min(CHUNK, len(T)))
+    L = np.array(labels).reshape(-1, 6)
+    rec = AcronymRecord(
+        transforms=T, qualities={
+            "object_in_gripper": L[:, 0].astype(np.int64), "collision_at_spawn": L[:, 1].astype(np.int64),
+            "object_motion_during_closing_linear": L[:, 2], "object_motion_during_closing_angular": L[:, 3],
+            "object_motion_during_shaking_linear": L[:, 4], "object_motion_during_shaking_angular": L[:, 5]},
+        mesh_file=str(mesh_rel), scale=1.0, mass=mass, friction=preset.friction, gripper_type=preset.gripper,
+        gripper_configuration=(gripper.max_width / 2,), density=preset.density,
+        com=np.asarray(obj.mesh.center_mass), volume=abs(float(obj.mesh.volume)),
+        extra={"grasps/regions": region_labels(T, obj.mesh), "object/category": np.array(family),
+               "object/params": np.array(json.dumps(obj.params, default=float))})
+    write_acronym(h5, rec)
+    work.unlink(missing_ok=True)
+    return h5
+
+
+def h5_path(out: Path, family: str, index: int) -> Path:
+    """ACRONYM-style name: <category>_<id>_<scale>.h5."""
+    return out / "grasps" / f"{family}_{index:04d}_1.0.h5"
+
+
+def _worker(args):
+    preset, index, family, out = args
+    return str(label_object(preset, index, family, out))
+
+
+def manifest(out: Path, preset: DataPreset) -> dict:
+    """Per-object counts and positive rates, categories, licence; splits by mesh id."""
+    import h5py
+
+    objects = []
+    for h5 in sorted((out / "grasps").glob("*.h5")):
+        with h5py.File(h5, "r") as f:
+            ok = np.asarray(f["grasps/qualities/flex/object_in_gripper"])
+            regions = np.asarray(f["grasps/regions"])
+            objects.append({"file": str(h5.relative_to(out)), "mesh": f["object/file"][()].decode(),
+                            "category": f["object/category"][()].decode(), "source": "procedural",
+                            "licence": "generated by graspapp (MIT)", "grasps": int(len(ok)),
+                            "positives": int(ok.sum()), "positive_rate": round(float(ok.mean()), 4),
+                            "regions": {r: int((regions == i).sum()) for i, r in enumerate(REGIONS)}})
+    rng = np.random.default_rng(preset.seed)
+    splits = {"train": [], "test": []}
+    for cat in sorted({o["category"] for o in objects}):
+        meshes = sorted({Path(o["mesh"]).stem for o in objects if o["category"] == cat})
+        n_test = max(1, int(round(len(meshes) * preset.test_fraction))) if len(meshes) > 1 else 0
+        test = set(rng.choice(meshes, n_test, replace=False).tolist()) if n_test else set()
+        for o in objects:
+            if o["category"] == cat:
+                splits["test" if Path(o["mesh"]).stem in test else "train"].append(o["file"])
+    return {"objects": objects, "splits": splits}
+
+
+def generate(preset: DataPreset, out: Path, workers: int = 1,
+             progress: Callable[[int, int, float], None] | None = None) -> dict:
+    """Run (or resume) the whole job; returns the manifest. ``progress(done, total, rate)``
+    is called as candidates are labelled."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "preset.json").write_text(json.dumps(asdict(preset), indent=2))
+    plan = object_plan(preset)
+    total = len(plan) * preset.candidates_per_object
+    pending = [(preset, i, f, out) for i, f in plan if not h5_path(out, f, i).exists()]
+    done = total - len(pending) * preset.candidates_per_object
+    t0, start = time.time(), done
+
+    def step():
+        nonlocal done
+        done += preset.candidates_per_object
+        if progress:
+            progress(done, total, (done - start) / max(time.time() - t0, 1e-9))
+
+    if workers <= 1:
+        for job in pending:
+            _worker(job)
+            step()
+    else:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            for _ in pool.imap_unordered(_worker, pending):
+                step()
+    m = manifest(out, preset)
+    (out / "manifest.json").write_text(json.dumps(m["objects"], indent=1))
+    (out / "splits.json").write_text(json.dumps(m["splits"], indent=1))
+    return m

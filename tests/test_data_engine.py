@@ -1,0 +1,64 @@
+"""The data engine end to end on a tiny preset: outputs, determinism, resume."""
+
+import json
+
+import numpy as np
+import pytest
+
+from graspapp.data.acronym import read_acronym
+from graspapp.data.generate import DataPreset, generate, h5_path, label_object
+from graspapp.data.objects import FAMILIES, make_object
+from graspapp.errors import ConfigError
+
+TINY = DataPreset(families=("cube", "cylinder"), objects_per_family=2, candidates_per_object=30)
+
+
+def test_every_family_makes_a_graspable_watertight_mesh():
+    rng = np.random.default_rng(0)
+    for family in FAMILIES:
+        o = make_object(family, rng)
+        assert o.category == family and o.mesh.is_watertight, family
+        assert 0.01 < o.mesh.extents.max() <= 0.2 and abs(o.mesh.bounds[0, 2]) < 1e-9
+
+
+def test_tiny_dataset(tmp_path):
+    m = generate(TINY, tmp_path, workers=1)
+    assert len(m["objects"]) == 4 and {o["category"] for o in m["objects"]} == {"cube", "cylinder"}
+    rec = read_acronym(tmp_path / m["objects"][0]["file"])
+    assert rec.transforms.shape == (30, 4, 4) and rec.mesh_path.exists()
+    assert set(np.unique(rec.qualities["object_in_gripper"])) <= {0, 1}
+    assert rec.success.any() and not rec.success.all()
+    assert rec.extra["grasps/regions"].shape == (30,)
+    # splits are by mesh and disjoint
+    s = json.loads((tmp_path / "splits.json").read_text())
+    assert set(s["train"]).isdisjoint(s["test"]) and len(s["train"]) + len(s["test"]) == 4
+    assert (tmp_path / "manifest.json").exists() and not any((tmp_path / "work").glob("*.npz"))
+
+
+def test_labels_are_deterministic_and_resume_loses_nothing(tmp_path):
+    a = read_acronym(label_object(TINY, 0, "cube", tmp_path / "a"))
+    # interrupted after the first chunk: the work file holds 10 labels, then the job resumes
+    import graspapp.data.generate as gen
+    chunk, gen.CHUNK = gen.CHUNK, 10
+    try:
+        calls = []
+
+        def stop_after_first(_):
+            calls.append(1)
+            if len(calls) == 1:
+                raise KeyboardInterrupt
+
+        with pytest.raises(KeyboardInterrupt):
+            label_object(TINY, 0, "cube", tmp_path / "b", on_chunk=stop_after_first)
+        assert len(np.load(tmp_path / "b" / "work" / "cube_0000.npz")["labels"]) == 10
+        b = read_acronym(label_object(TINY, 0, "cube", tmp_path / "b"))
+    finally:
+        gen.CHUNK = chunk
+    assert np.array_equal(a.transforms, b.transforms)
+    assert np.array_equal(a.qualities["object_in_gripper"], b.qualities["object_in_gripper"])
+    assert h5_path(tmp_path / "b", "cube", 0).exists()
+
+
+def test_unknown_family_is_refused():
+    with pytest.raises(ConfigError, match="unknown object families"):
+        DataPreset(families=("box", "spaceship"))
