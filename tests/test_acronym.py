@@ -50,3 +50,10 @@ def test_rejects_files_that_are_not_acronym(tmp_path):
     bad.write_bytes(b"not an h5 file")
     with pytest.raises(InputError, match="cannot open"):
         read_acronym(bad)
+
+
+def test_agreement_statistics():
+    from graspapp.data.validate import agreement
+    r = agreement([1, 1, 0, 0, 1, 0], [1, 0, 0, 0, 1, 1])
+    assert r["confusion"] == {"flex1_ours1": 2, "flex1_ours0": 1, "flex0_ours1": 1, "flex0_ours0": 2}
+    assert r["accuracy"] == round(4 / 6, 4) and r["kappa"] == round((4 / 6 - 0.5) / 0.5, 4)

@@ -28,6 +28,13 @@ def add_parser(sub) -> None:
     g.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a preset value, e.g. --set objects_per_family=2")
     g.set_defaults(func=run_generate)
+    v = dsub.add_parser("validate", help="agreement of the physics labels with ACRONYM FleX labels")
+    v.add_argument("acronym", type=Path, help="folder of ACRONYM .h5 files (meshes resolved as published)")
+    v.add_argument("--files", type=int, default=10, help="files drawn at random (seeded)")
+    v.add_argument("--per-file", type=int, default=100, help="grasps drawn per file")
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--out", type=Path, help="write the report JSON here")
+    v.set_defaults(func=run_validate)
     s = dsub.add_parser("stats", help="counts, positive rates and regions of a dataset")
     s.add_argument("folder", type=Path)
     s.set_defaults(func=run_stats)
@@ -71,4 +78,28 @@ def run_stats(args) -> int:
     except (OSError, json.JSONDecodeError) as e:
         raise InputError(f"'{args.folder}' is not a finished dataset (manifest.json/splits.json): {e}") from None
     _print_stats(objects, splits)
+    return 0
+
+
+def run_validate(args) -> int:
+    import numpy as np
+
+    from graspapp.data.validate import validate_against_flex
+
+    files = sorted(args.acronym.glob("*.h5"))
+    if not files:
+        raise InputError(f"no .h5 files in '{args.acronym}'")
+    pick = sorted(np.random.default_rng(args.seed).choice(len(files), min(args.files, len(files)), replace=False))
+    report = validate_against_flex([files[i] for i in pick], args.per_file, args.seed,
+                                   progress=lambda k, n: print(f"[validate] {k}/{n} files", file=sys.stderr, flush=True))
+    c = report["confusion"]
+    print(f"{report['n']} grasps from {len(pick)} files: accuracy {report['accuracy']:.3f}, kappa {report['kappa']:.3f}, "
+          f"repeatability {report['repeatability']:.3f}")
+    print(f"              ours=1  ours=0\nFleX=1 {c['flex1_ours1']:13d} {c['flex1_ours0']:7d}\n"
+          f"FleX=0 {c['flex0_ours1']:13d} {c['flex0_ours0']:7d}")
+    for f in report["per_file"]:
+        print(f"  {f['file'][:60]:60s} acc {f['accuracy']:.2f} kappa {f['kappa']:.2f} (FleX+ {f['flex_positive_rate']:.2f}, ours+ {f['our_positive_rate']:.2f})")
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(report, indent=2))
     return 0
