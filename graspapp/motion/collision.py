@@ -56,7 +56,7 @@ def convex_from_points(points: np.ndarray):
 
 
 class CollisionWorld:
-    def __init__(self, kin: Kinematics, gripper_links: tuple[str, ...] | None = None, margin: float = 0.005):
+    def __init__(self, kin: Kinematics, margin: float = 0.005):
         self.kin = kin
         self.model = kin.model
         self.geom = kin.geom_model.copy() if hasattr(kin.geom_model, "copy") else kin.geom_model

@@ -122,7 +122,7 @@ class Workcell:
 
     def settle(self, max_seconds: float = 4.0) -> bool:
         still = 0
-        for k in range(int(max_seconds / SIM_DT)):
+        for _ in range(int(max_seconds / SIM_DT)):
             pb.stepSimulation(**self.kw)
             v, w = pb.getBaseVelocity(self.object_body, **self.kw)
             still = still + 1 if np.linalg.norm(v) < 2e-3 and np.linalg.norm(w) < 2e-2 else 0
@@ -133,10 +133,6 @@ class Workcell:
     def object_pose(self) -> np.ndarray:
         pos, quat = pb.getBasePositionAndOrientation(self.object_body, **self.kw)
         return pose_from_pos_quat(pos, quat)
-
-    def object_aabb(self) -> tuple[np.ndarray, np.ndarray]:
-        lo, hi = pb.getAABB(self.object_body, **self.kw)
-        return np.array(lo), np.array(hi)
 
     def _touches(self, name: str) -> bool:
         return bool(pb.getContactPoints(self.object_body, self.static_bodies[name], **self.kw))
@@ -153,12 +149,6 @@ class Workcell:
         bl, bw, bh = self.robot.workcell.bin_size
         inside = np.abs(c[:2] - np.array(self.robot.workcell.bin_xy)) < np.array([bl, bw]) / 2 - 0.01
         return bool(np.all(inside) and c[2] < bh and not self._touches("table") and not self._touches("support"))
-
-    def contacts(self, body_a: int, body_b: int, link_a: int | None = None) -> list:
-        kw = dict(self.kw)
-        if link_a is not None:
-            kw["linkIndexA"] = link_a
-        return pb.getContactPoints(body_a, body_b, **kw)
 
     def close(self) -> None:
         if pb.isConnected(self.client):
