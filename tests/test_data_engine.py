@@ -62,3 +62,21 @@ def test_labels_are_deterministic_and_resume_loses_nothing(tmp_path):
 def test_unknown_family_is_refused():
     with pytest.raises(ConfigError, match="unknown object families"):
         DataPreset(families=("box", "spaceship"))
+
+
+def test_single_view_renders_lie_on_the_surface_and_mark_visible_grasps(tmp_path):
+    import trimesh
+
+    from graspapp.data.render import render_dataset, render_views
+
+    box = trimesh.creation.box((0.05, 0.04, 0.08))
+    for T, pts in render_views(box, 4, np.random.default_rng(0)):
+        q = np.abs(pts) - [0.025, 0.02, 0.04]
+        d = np.abs(np.linalg.norm(np.maximum(q, 0), axis=1) + np.minimum(q.max(1), 0))
+        assert len(pts) > 500 and np.percentile(d, 95) < 0.004
+        assert 0.3 - 0.06 < np.linalg.norm(T[:3, 3]) < 1.0 + 0.06
+    generate(DataPreset(families=("cube",), objects_per_family=1, candidates_per_object=20), tmp_path)
+    assert render_dataset(tmp_path, views=3) == 1
+    v = np.load(next((tmp_path / "views").glob("*.npz")))
+    assert v["visible"].shape == (3, 20) and v["T_obj_cam"].shape == (3, 4, 4)
+    assert v["visible"].any()

@@ -1,7 +1,9 @@
 """``graspapp data``: generate physics-labelled ACRONYM-format grasp data, and summarise it.
 
     graspapp data generate [--preset configs/data_default.toml] --out DIR [--workers 2] [--set key=value]
+    graspapp data render DIR [--views 10]
     graspapp data stats DIR
+    graspapp data validate ACRONYM_GRASPS_DIR [--files 10] [--per-file 100]
 """
 
 from __future__ import annotations
@@ -35,6 +37,11 @@ def add_parser(sub) -> None:
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", type=Path, help="write the report JSON here")
     v.set_defaults(func=run_validate)
+    r = dsub.add_parser("render", help="single-view partial clouds of a dataset's objects, with visible grasps")
+    r.add_argument("folder", type=Path)
+    r.add_argument("--views", type=int, default=10, help="views per object")
+    r.add_argument("--seed", type=int, default=0)
+    r.set_defaults(func=run_render)
     s = dsub.add_parser("stats", help="counts, positive rates and regions of a dataset")
     s.add_argument("folder", type=Path)
     s.set_defaults(func=run_stats)
@@ -102,4 +109,15 @@ def run_validate(args) -> int:
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         args.out.write_text(json.dumps(report, indent=2))
+    return 0
+
+
+def run_render(args) -> int:
+    from graspapp.data.render import render_dataset
+
+    if not (args.folder / "grasps").is_dir():
+        raise InputError(f"'{args.folder}' has no grasps/ folder; run graspapp data generate first")
+    n = render_dataset(args.folder, args.views, args.seed,
+                       progress=lambda k, total: print(f"[render] {k}/{total} objects", file=sys.stderr, flush=True))
+    print(f"{n} objects rendered ({args.views} views each) into {args.folder / 'views'}")
     return 0

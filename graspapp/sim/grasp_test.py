@@ -212,5 +212,5 @@ class GraspTester:
         shake_lin, shake_ang = _relative_motion(T_rel1, T_rel2)
         width = float(sum(s[0] for s in pb.getJointStates(hand, joints, **kw)))
         touching = {c[3] for c in pb.getContactPoints(hand, body, **kw)}  # link indices on the hand
-        held = set(joints) <= touching and width > 0.001
+        held = set(joints) <= touching  # both fingers on the object (thin blades close to ~0 width)
         return GraspTestResult(held, False, close_lin, close_ang, shake_lin, shake_ang, width)
