@@ -80,3 +80,10 @@ def test_single_view_renders_lie_on_the_surface_and_mark_visible_grasps(tmp_path
     v = np.load(next((tmp_path / "views").glob("*.npz")))
     assert v["visible"].shape == (3, 20) and v["T_obj_cam"].shape == (3, 4, 4)
     assert v["visible"].any()
+
+
+def test_pybullet_random_urdfs_join_the_dataset(tmp_path):
+    m = generate(DataPreset(families=("cube",), objects_per_family=1, random_urdfs=1, candidates_per_object=20),
+                 tmp_path)
+    cats = {o["category"]: o for o in m["objects"]}
+    assert set(cats) == {"cube", "random_urdf"} and cats["random_urdf"]["source"] == "pybullet_data random_urdfs"

@@ -212,11 +212,28 @@ FAMILIES: dict[str, Callable] = {f.__name__: f for f in (
     can, cup, mug, bottle, bowl, vase, l_shape, t_shape, handle, convex_blob, composite)}
 
 
+RANDOM_URDF = "random_urdf"  # pybullet_data's 1000 random_urdfs meshes (zlib licence, as Bullet)
+
+
+def _random_urdf(rng: np.random.Generator, index: int):
+    import pybullet_data
+
+    k = index % 1000
+    path = f"{pybullet_data.getDataPath()}/random_urdfs/{k:03d}/{k:03d}.obj"
+    mesh = trimesh.load(path, force="mesh")
+    size = _u(rng, 0.06, 0.14)
+    mesh.apply_scale(size / mesh.extents.max())
+    if not mesh.is_watertight:
+        mesh = mesh.convex_hull  # the blobs are nearly convex; a hull is a safe solid
+    return mesh, {"source": f"pybullet_data/random_urdfs/{k:03d}", "size": size}
+
+
 def make_object(family: str, rng: np.random.Generator, index: int = 0) -> ProceduralObject:
-    """One random member of ``family`` (its category), standing on its base."""
-    if family not in FAMILIES:
-        raise UnknownNameError("object family", family, list(FAMILIES))
-    mesh, params = FAMILIES[family](rng)
+    """One random member of ``family`` (its category), standing on its base; the family
+    ``random_urdf`` takes pybullet_data's random_urdfs mesh number ``index % 1000``."""
+    if family != RANDOM_URDF and family not in FAMILIES:
+        raise UnknownNameError("object family", family, list(FAMILIES) + [RANDOM_URDF])
+    mesh, params = _random_urdf(rng, index) if family == RANDOM_URDF else FAMILIES[family](rng)
     if mesh.extents.max() > MAX_EXTENT:  # keep every object within a hand's span
         mesh.apply_scale(MAX_EXTENT / mesh.extents.max())
         params = {**params, "rescaled_to": MAX_EXTENT}
