@@ -78,3 +78,16 @@ def test_gripper_regions_classify_points():
     body, closing = gripper_regions(points_in_grasp_frames(pose, pts), g, g.max_width)
     assert closing[0].tolist() == [True, False, False, False]
     assert body[0].tolist() == [False, True, True, False]
+
+
+def test_mrp_round_trip_is_canonical_and_sign_invariant():
+    from graspapp.geometry.mrp import matrix_from_mrp, mrp_from_matrix, mrp_from_quat, quat_from_mrp
+    R = Rotation.random(500, random_state=3)
+    p = mrp_from_matrix(R.as_matrix())
+    assert (np.linalg.norm(p, axis=1) <= 1 + 1e-9).all()
+    assert np.allclose(matrix_from_mrp(p), R.as_matrix(), atol=1e-9)
+    q = R.as_quat()
+    assert np.allclose(mrp_from_quat(q), mrp_from_quat(-q))            # q and -q: one MRP
+    back = quat_from_mrp(p)
+    assert np.allclose(np.abs(np.einsum("ij,ij->i", back, q)), 1.0)    # same rotation
+    assert np.allclose(mrp_from_matrix(np.eye(3)), 0.0)
