@@ -1,0 +1,55 @@
+"""ResNet1D with FiLM conditioning: the grasp encoder, decoder and denoiser backbone.
+
+A vector input is lifted to a short sequence (``length`` x ``channels[0]``), passed through
+residual stages (two blocks each, GroupNorm, FiLM scale and shift from the condition in the
+first conv of every block), pooled, and mapped to the output.
+
+Example::
+
+    net = FiLMResNet1D(in_dim=6, out_dim=8, cond_dim=192)
+    y = net(x, cond)     # x (B, 6), cond (B, 192) -> (B, 8)
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class FiLMBlock(nn.Module):
+    def __init__(self, c_in: int, c_out: int, cond_dim: int, groups: int = 8):
+        super().__init__()
+        self.conv1 = nn.Conv1d(c_in, c_out, 3, padding=1)
+        self.norm1 = nn.GroupNorm(min(groups, c_out), c_out)
+        self.film = nn.Linear(cond_dim, 2 * c_out)
+        self.conv2 = nn.Conv1d(c_out, c_out, 3, padding=1)
+        self.norm2 = nn.GroupNorm(min(groups, c_out), c_out)
+        self.skip = nn.Conv1d(c_in, c_out, 1) if c_in != c_out else nn.Identity()
+        self.act = nn.SiLU()
+
+    def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
+        scale, shift = self.film(cond).unsqueeze(-1).chunk(2, dim=1)
+        h = self.act(self.norm1(self.conv1(x)) * (1 + scale) + shift)
+        h = self.norm2(self.conv2(h))
+        return self.act(h + self.skip(x))
+
+
+class FiLMResNet1D(nn.Module):
+    def __init__(self, in_dim: int, out_dim: int, cond_dim: int, channels=(32, 64, 128, 256), length: int = 16,
+                 blocks_per_stage: int = 2):
+        super().__init__()
+        self.length, self.c0 = length, channels[0]
+        self.lift = nn.Linear(in_dim, channels[0] * length)
+        blocks, c = [], channels[0]
+        for c_out in channels:
+            for _ in range(blocks_per_stage):
+                blocks.append(FiLMBlock(c, c_out, cond_dim))
+                c = c_out
+        self.blocks = nn.ModuleList(blocks)
+        self.out = nn.Linear(c, out_dim)
+
+    def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
+        h = self.lift(x).view(x.shape[0], self.c0, self.length)
+        for block in self.blocks:
+            h = block(h, cond)
+        return self.out(h.mean(dim=2))
