@@ -38,3 +38,59 @@ def test_film_resnet_conditions_and_backpropagates():
     assert not torch.allclose(net(x, c), net(x, torch.randn(4, 16)))   # the condition matters
     y.pow(2).mean().backward()
     assert all(p.grad is not None for p in net.parameters())
+
+
+def test_grasp_vector_round_trip():
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from graspapp.geometry.grasp_vector import decode_grasps, encode_grasps
+    T = np.tile(np.eye(4), (50, 1, 1))
+    T[:, :3, :3] = Rotation.random(50, random_state=0).as_matrix()
+    T[:, :3, 3] = np.random.default_rng(0).normal(0, 0.05, (50, 3))
+    c = np.array([0.1, -0.2, 0.3])
+    v = encode_grasps(T, c)
+    assert v.shape == (50, 6) and np.abs(v[:, 3:]).max() <= 2.0 + 1e-9
+    assert np.allclose(decode_grasps(v, c), T)
+
+
+@pytest.mark.parametrize("sampler", ["ddpm", "ddim", "dpmsolver++", "unipc"])
+def test_samplers_are_interchangeable_on_one_network(sampler):
+    pytest.importorskip("diffusers")
+    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, diffusion_loss, sample_latents
+    torch.manual_seed(0)
+    cfg = GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_channels=(8,))
+    den = LatentDenoiser(cfg, cond_dim=16)
+    opt = torch.optim.Adam(den.parameters(), 1e-3)
+    shape = torch.randn(32, 8)
+    z0 = torch.randn(32, 4) * 0.1 + 1.0
+    for _ in range(3):  # a few steps: plumbing, not quality
+        loss = diffusion_loss(den, z0, shape)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    z = sample_latents(den, shape[:5], sampler, steps=20 if sampler == "ddpm" else 5,
+                       generator=torch.Generator().manual_seed(1))
+    assert z.shape == (5, 4) and torch.isfinite(z).all()
+
+
+def test_vae_forward_and_safetensors_round_trip(tmp_path):
+    from safetensors.torch import load_file, save_file
+
+    from graspapp.models.graspldm import GraspLDMConfig, GraspVAE
+    torch.manual_seed(0)
+    cfg = GraspLDMConfig(shape_dim=16, latent_dim=4, vae_channels=(8, 16), pvcnn_channels=(8, 8),
+                         pvcnn_resolutions=(8, 4))
+    vae = GraspVAE(cfg).eval()
+    pts, g = torch.randn(2, 256, 3), torch.randn(2, 6)
+    with torch.no_grad():
+        shape = vae.encode_shape(pts)
+        mu, logvar = vae.encode(g, shape)
+        v, width, logit = vae.decode(mu, shape)
+    assert shape.shape == (2, 16) and mu.shape == logvar.shape == (2, 4)
+    assert v.shape == (2, 6) and width.shape == logit.shape == (2,) and (width >= 0).all()
+    save_file(vae.state_dict(), tmp_path / "vae.safetensors")
+    other = GraspVAE(cfg).eval()
+    other.load_state_dict(load_file(tmp_path / "vae.safetensors"))
+    with torch.no_grad():
+        assert torch.allclose(other.decode(mu, other.encode_shape(pts))[0], v)

@@ -1,0 +1,139 @@
+"""GraspVAE and the latent diffusion model of GraspLDM (Barad et al. 2024), torch only.
+
+- ``GraspVAE``: a PVCNN shape encoder gives the shape latent; a FiLM-ResNet1D grasp encoder
+  maps (grasp vector, shape latent) to a Gaussian over the grasp latent; a FiLM-ResNet1D
+  decoder maps (grasp latent, shape latent) to the grasp vector, the gripper width (users
+  ask for it; the paper has none) and a success logit (as the authors' VAE).
+- ``LatentDenoiser``: epsilon prediction on grasp latents, conditioned on diffusion time
+  (random Fourier features) plus the projected shape latent, FiLM in every block; small,
+  because the latent is 4-16 dimensional.
+- Samplers are diffusers' schedulers on the same network: ``ddpm`` (1000 steps), ``ddim``,
+  ``dpmsolver++`` and ``unipc`` (few-step solvers); all use the training noise schedule.
+
+Example::
+
+    vae = GraspVAE(GraspLDMConfig())
+    out = vae(points, grasp_vec)                 # training forward
+    z = sample_latents(denoiser, shape, n, "ddim", steps=100, generator=g)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+from graspapp.models.pvcnn import PVCNNEncoder
+from graspapp.models.resnet1d import FiLMResNet1D
+
+
+@dataclass(frozen=True)
+class GraspLDMConfig:
+    shape_dim: int = 192            # 3 x 64, the paper's full-cloud shape latent
+    latent_dim: int = 4             # grasp latent (4 full cloud, 16 single view)
+    vae_channels: tuple[int, ...] = (32, 64, 128, 256)
+    denoiser_channels: tuple[int, ...] = (32, 64)
+    pvcnn_channels: tuple[int, ...] = (48, 96)
+    pvcnn_resolutions: tuple[int, ...] = (16, 8)
+    timesteps: int = 1000
+    beta_start: float = 5e-5
+    beta_end: float = 1e-3
+
+
+class GraspVAE(nn.Module):
+    def __init__(self, cfg: GraspLDMConfig = GraspLDMConfig()):
+        super().__init__()
+        self.cfg = cfg
+        self.shape_encoder = PVCNNEncoder(cfg.shape_dim, cfg.pvcnn_channels, cfg.pvcnn_resolutions)
+        self.encoder = FiLMResNet1D(6, 2 * cfg.latent_dim, cfg.shape_dim, cfg.vae_channels)
+        self.decoder = FiLMResNet1D(cfg.latent_dim, 6 + 2, cfg.shape_dim, cfg.vae_channels)
+
+    def encode_shape(self, points: torch.Tensor) -> torch.Tensor:
+        """(B, N, 3) normalised points -> (B, shape_dim)."""
+        return self.shape_encoder(points)
+
+    def encode(self, grasps: torch.Tensor, shape: torch.Tensor):
+        """grasps (B, 6), shape (B, D) -> (mu, logvar), each (B, latent_dim)."""
+        mu, logvar = self.encoder(grasps, shape).chunk(2, dim=1)
+        return mu, logvar.clamp(-12.0, 8.0)
+
+    def decode(self, z: torch.Tensor, shape: torch.Tensor):
+        """-> grasp vector (B, 6), width (B,) in metres (>= 0), success logit (B,)."""
+        out = self.decoder(z, shape)
+        return out[:, :6], nn.functional.softplus(out[:, 6]) * 0.04, out[:, 7]
+
+
+class FourierTime(nn.Module):
+    """Random Fourier features of the normalised time t in [0, 1]."""
+
+    def __init__(self, dim: int = 64, scale: float = 16.0):
+        super().__init__()
+        self.register_buffer("freq", torch.randn(dim // 2) * scale)
+
+    def forward(self, t: torch.Tensor) -> torch.Tensor:
+        x = 2 * math.pi * t[:, None] * self.freq[None]
+        return torch.cat([x.sin(), x.cos()], dim=1)
+
+
+class LatentDenoiser(nn.Module):
+    def __init__(self, cfg: GraspLDMConfig = GraspLDMConfig(), cond_dim: int = 128, num_tasks: int = 0):
+        super().__init__()
+        self.cfg = cfg
+        self.time = nn.Sequential(FourierTime(64), nn.Linear(64, cond_dim), nn.SiLU())
+        self.shape = nn.Linear(cfg.shape_dim, cond_dim)
+        self.task = nn.Embedding(num_tasks, cond_dim) if num_tasks else None
+        self.net = FiLMResNet1D(cfg.latent_dim, cfg.latent_dim, cond_dim, cfg.denoiser_channels, length=8)
+
+    def forward(self, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
+                task: torch.Tensor | None = None) -> torch.Tensor:
+        """Predicted noise for latents z (B, L) at integer timesteps t (B,)."""
+        cond = self.time(t.float() / self.cfg.timesteps) + self.shape(shape)
+        if self.task is not None and task is not None:
+            cond = cond + self.task(task)
+        return self.net(z, cond)
+
+
+def make_scheduler(name: str, cfg: GraspLDMConfig):
+    """A diffusers scheduler for the training schedule (linear betas, epsilon prediction)."""
+    from diffusers import DDIMScheduler, DDPMScheduler, DPMSolverMultistepScheduler, UniPCMultistepScheduler
+
+    from graspapp.errors import UnknownNameError
+
+    common = dict(num_train_timesteps=cfg.timesteps, beta_start=cfg.beta_start, beta_end=cfg.beta_end,
+                  beta_schedule="linear", prediction_type="epsilon")
+    if name == "ddpm":
+        return DDPMScheduler(**common, clip_sample=False)
+    if name == "ddim":
+        return DDIMScheduler(**common, clip_sample=False)
+    if name == "dpmsolver++":
+        return DPMSolverMultistepScheduler(**common, algorithm_type="dpmsolver++", solver_order=2)
+    if name == "unipc":
+        return UniPCMultistepScheduler(**common)
+    raise UnknownNameError("sampler", name, ["ddim", "ddpm", "dpmsolver++", "unipc"])
+
+
+def diffusion_loss(denoiser: LatentDenoiser, z0: torch.Tensor, shape: torch.Tensor,
+                   generator: torch.Generator | None = None, task: torch.Tensor | None = None) -> torch.Tensor:
+    """The DDPM epsilon-prediction L2 loss on latents z0 (B, L)."""
+    sched = make_scheduler("ddpm", denoiser.cfg)
+    t = torch.randint(0, denoiser.cfg.timesteps, (len(z0),), generator=generator)
+    noise = torch.randn(z0.shape, generator=generator)
+    zt = sched.add_noise(z0, noise, t)
+    return nn.functional.mse_loss(denoiser(zt, t, shape, task), noise)
+
+
+@torch.no_grad()
+def sample_latents(denoiser: LatentDenoiser, shape: torch.Tensor, sampler: str = "ddim", steps: int | None = None,
+                   generator: torch.Generator | None = None, task: torch.Tensor | None = None) -> torch.Tensor:
+    """Reverse diffusion from N(0, I) for each row of ``shape`` (B, D) -> latents (B, L)."""
+    sched = make_scheduler(sampler, denoiser.cfg)
+    steps = steps or {"ddpm": denoiser.cfg.timesteps, "ddim": 100}.get(sampler, 10)
+    sched.set_timesteps(steps)
+    z = torch.randn((len(shape), denoiser.cfg.latent_dim), generator=generator)
+    for t in sched.timesteps:
+        eps = denoiser(z, t.expand(len(z)), shape, task)
+        kwargs = {"generator": generator} if sampler in ("ddpm", "ddim") else {}
+        z = sched.step(eps, t, z, **kwargs).prev_sample
+    return z
