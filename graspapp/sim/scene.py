@@ -11,6 +11,7 @@ Example::
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,6 +39,8 @@ class Box:
 class Workcell:
     def __init__(self, robot: RobotSpec, gui: bool = False):
         self.robot = robot
+        if gui and not os.environ.get("DISPLAY"):
+            raise GraspAppError("--gui needs a display, but DISPLAY is not set; run without --gui (headless)")
         self.client = pb.connect(pb.GUI if gui else pb.DIRECT)
         kw = self.kw = dict(physicsClientId=self.client)
         pb.setGravity(0, 0, -9.81, **kw)
