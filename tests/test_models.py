@@ -94,3 +94,14 @@ def test_vae_forward_and_safetensors_round_trip(tmp_path):
     other.load_state_dict(load_file(tmp_path / "vae.safetensors"))
     with torch.no_grad():
         assert torch.allclose(other.decode(mu, other.encode_shape(pts))[0], v)
+
+
+def test_hand_written_ddim_equals_diffusers_ddim():
+    pytest.importorskip("diffusers")
+    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, ddim_sample, sample_latents
+    torch.manual_seed(0)
+    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_channels=(8,)), cond_dim=16).eval()
+    shape = torch.randn(6, 8)
+    ours = ddim_sample(den, shape, steps=20, generator=torch.Generator().manual_seed(3))
+    ref = sample_latents(den, shape, "ddim", steps=20, generator=torch.Generator().manual_seed(3))
+    assert torch.allclose(ours, ref, atol=1e-4)
