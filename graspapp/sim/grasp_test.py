@@ -192,19 +192,19 @@ class GraspTester:
         T_rel1 = invert(self._pose(hand)) @ self._pose(body)
         close_lin, close_ang = _relative_motion(T_rel0, T_rel1)
         pb.setGravity(0, 0, -cfg.gravity, **kw)
-        T0 = T_obj_grasp.copy()
+        # The orientation is fixed during shake and lift: convert it once, move the position.
+        p0, quat = pose_to_pos_quat(T_obj_grasp)
+        quat = quat.tolist()
         steps = int(cfg.shake_cycles / cfg.shake_frequency / DT)
         for axis in (0, 1):
             for k in range(steps):
-                T = T0.copy()
-                T[:3, 3] += T0[:3, axis] * cfg.shake_amplitude * np.sin(2 * np.pi * cfg.shake_frequency * k * DT)
-                self._move(fix, T)
+                offset = T_obj_grasp[:3, axis] * cfg.shake_amplitude * np.sin(2 * np.pi * cfg.shake_frequency * k * DT)
+                pb.changeConstraint(fix, (p0 + offset).tolist(), quat, maxForce=2000, **kw)
                 pb.stepSimulation(**kw)
         n_lift = int(cfg.lift_seconds / DT)
         for k in range(1, n_lift + 1):
-            T = T0.copy()
-            T[2, 3] += cfg.lift_height * k / n_lift
-            self._move(fix, T)
+            pb.changeConstraint(fix, (p0 + [0.0, 0.0, cfg.lift_height * k / n_lift]).tolist(), quat, maxForce=2000,
+                                **kw)
             pb.stepSimulation(**kw)
         for _ in range(24):
             pb.stepSimulation(**kw)
