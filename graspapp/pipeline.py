@@ -15,7 +15,7 @@ Example::
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -124,7 +124,7 @@ class Pipeline:
         ranked = kept.sorted()
         status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
         stages.append(StageResult("rank", status, time.perf_counter() - t,
-                                  {"kept": len(ranked), **{k: v for k, v in report.__dict__.items()}}))
+                                  {"kept": len(ranked), **asdict(report)}))
         return Proposal(perc, generated, ranked, report, stages)
 
     def to_world(self, grasps: GraspSet, perc: PerceptionResult) -> GraspSet:

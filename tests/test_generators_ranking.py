@@ -131,3 +131,15 @@ def test_filters_count_every_reason(cloud):
     g = GraspSet(poses, np.array([0.04, 0.2, 0.04, 0.04]), np.array([0.1, 0.9, 0.9, 0.9]), pc.frame)
     kept, rep = filter_grasps(g, pc, GRIPPER, threshold=0.5, max_reach=2.0, min_height=0.0)
     assert rep.below_threshold == 1 and rep.too_wide == 1 and rep.outside_workspace == 2 and rep.kept == 0
+
+
+def test_file_grasps_for_another_gripper_keep_their_centres(tmp_path, cloud):
+    from graspapp.geometry.gripper import grasp_centres
+    pc, _ = cloud
+    path = tmp_path / "franka.npz"
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    np.savez(path, poses=poses, widths=np.full(3, 0.04), frame="camera", gripper="franka_hand")
+    pinch = load_gripper("pinch_85")
+    g = make_generator("file", gripper=pinch, path=str(path)).generate(pc, 5, seed=0)
+    assert g.gripper == "franka_hand"  # the pipeline converts to the robot's gripper
+    assert np.allclose(grasp_centres(g.poses, GRIPPER), [0, 0, 0.1034])

@@ -26,7 +26,7 @@ import numpy as np
 from graspapp.errors import GraspAppError, InputError
 from graspapp.generators.base import GraspGenerator, register_generator
 from graspapp.geometry.gripper import CONVENTIONS, from_convention
-from graspapp.robots import GripperSpec
+from graspapp.robots import GripperSpec, load_gripper
 from graspapp.types import GraspSet, Observation, PointCloud
 
 
@@ -39,6 +39,7 @@ def read_grasp_npz(path: str | Path, gripper: GripperSpec) -> GraspSet:
         frame = str(d["frame"]) if "frame" in d else None
         convention = str(d["convention"]) if "convention" in d else "acronym"
         scores = np.asarray(d["scores"], dtype=float) if "scores" in d else None
+        for_gripper = load_gripper(str(d["gripper"])) if "gripper" in d else gripper
     except (OSError, ValueError, KeyError) as e:
         raise InputError(f"cannot read grasp NPZ '{path}': {e} (need poses (N,4,4), widths (N,), frame)") from None
     if poses.ndim != 3 or poses.shape[1:] != (4, 4):
@@ -51,8 +52,8 @@ def read_grasp_npz(path: str | Path, gripper: GripperSpec) -> GraspSet:
         raise InputError(f"'{path}': widths up to {widths.max():.1f} look like millimetres; use metres")
     if scores is None:
         scores = np.zeros(len(poses))
-    poses = from_convention(poses, convention, "acronym", gripper)
-    return GraspSet(poses, widths, scores, frame, gripper.name)
+    poses = from_convention(poses, convention, "acronym", for_gripper)
+    return GraspSet(poses, widths, scores, frame, for_gripper.name)
 
 
 class FileGenerator(GraspGenerator):
