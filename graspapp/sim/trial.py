@@ -40,7 +40,7 @@ def _stage_dict(s: StageResult) -> dict:
 
 def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None = None,
               save_observation: bool = False, tag: str | None = None) -> dict:
-    """Run one trial; returns the JSON-ready record (see README, "Trial outputs")."""
+    """Run one trial; returns the JSON-ready record written to trials.jsonl (README, "Commands")."""
     robot = pipe.robot
     rng = np.random.default_rng(seed)
     stages: list[StageResult] = []
