@@ -99,30 +99,34 @@ def label_object(preset: DataPreset, index: int, family: str, out: Path,
     with GraspTester(gripper, GraspObject.from_mesh(out / mesh_rel, 1.0, mass), preset.test) as tester:
         if work.exists():
             w = np.load(work)
-            T, colliding, labels = w["T"], w["colliding"], list(w["labels"])
+            T, colliding, labels = w["T"], w["colliding"], [tuple(x) for x in w["labels"]]
+            if labels and len(labels[0]) == 6:  # saved before widths were recorded
+                labels = [x + (np.nan,) for x in labels]
         else:
             T, colliding = _candidates(preset, obj.mesh, tester, rng)
             labels = []
         while len(labels) < len(T):
             for k in range(len(labels), min(len(T), len(labels) + CHUNK)):
                 if colliding[k]:
-                    labels.append((0.0, 1.0, 0.0, 0.0, 0.0, 0.0))
+                    labels.append((0.0, 1.0, 0.0, 0.0, 0.0, 0.0, np.nan))
                 else:
                     r = tester.test(T[k])
                     labels.append((float(r.success), float(r.penetration_at_spawn), r.motion_closing_linear,
-                                   r.motion_closing_angular, r.motion_shaking_linear, r.motion_shaking_angular))
+                                   r.motion_closing_angular, r.motion_shaking_linear, r.motion_shaking_angular,
+                                   r.final_width))
             work.parent.mkdir(parents=True, exist_ok=True)
             tmp = work.with_suffix(".tmp.npz")
             np.savez(tmp, T=T, colliding=colliding, labels=np.array(labels))
             tmp.replace(work)
             if on_chunk:
                 on_chunk(min(CHUNK, len(T)))
-    L = np.array(labels).reshape(-1, 6)
+    L = np.array(labels, dtype=float).reshape(-1, 7)
     rec = AcronymRecord(
         transforms=T, qualities={
             "object_in_gripper": L[:, 0].astype(np.int64), "collision_at_spawn": L[:, 1].astype(np.int64),
             "object_motion_during_closing_linear": L[:, 2], "object_motion_during_closing_angular": L[:, 3],
-            "object_motion_during_shaking_linear": L[:, 4], "object_motion_during_shaking_angular": L[:, 5]},
+            "object_motion_during_shaking_linear": L[:, 4], "object_motion_during_shaking_angular": L[:, 5],
+            "width": L[:, 6]},  # m between the fingers at the end of the test (NaN: not simulated)
         mesh_file=str(mesh_rel), scale=1.0, mass=mass, friction=preset.friction, gripper_type=preset.gripper,
         gripper_configuration=(gripper.max_width / 2,), density=preset.density,
         com=np.asarray(obj.mesh.center_mass), volume=abs(float(obj.mesh.volume)),

@@ -1,0 +1,1 @@
+"""Training: datasets over the data engine's output (the training loops are to come)."""

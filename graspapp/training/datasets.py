@@ -1,0 +1,108 @@
+"""Torch datasets over the data engine's output (or real ACRONYM files): point clouds and
+grasps in GraspLDM's normalised representation, with the paper's online augmentation.
+
+One item = one object: ``points`` (num_points, 3) and ``grasps`` (grasps_per_item, 6) about
+the cloud centroid and scaled (see ``graspapp.geometry.grasp_vector``), plus ``widths``
+(metres, the closed width from the physics test; NaN where unknown) and ``success`` (0/1). Full clouds are sampled from the mesh surface; single-view
+clouds come from ``views/`` (``graspapp data render``) with only the grasps that view sees.
+
+Augmentation (training only): a rotation about a uniformly random axis on the whole sphere
+(the authors drew the axis from the positive octant only), jitter with sigma 5 mm clipped
+at 5 mm, and dropout of up to 40 % of the points, replaced by duplicates of kept ones.
+
+Example::
+
+    ds = GraspDataset(Path("data/default"), split="train", view="full", positives_only=True)
+    item = ds[0]; item["points"].shape, item["grasps"].shape
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from scipy.spatial.transform import Rotation
+
+from graspapp.data.acronym import read_acronym
+from graspapp.errors import InputError
+from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, encode_grasps
+
+
+def augment(points: np.ndarray, poses: np.ndarray, rng: np.random.Generator, jitter: float = 0.005,
+            max_dropout: float = 0.4) -> tuple[np.ndarray, np.ndarray]:
+    """Rotate cloud and grasps together about the cloud centroid (uniform axis and angle),
+    jitter the points and drop up to ``max_dropout`` of them (replaced by duplicates)."""
+    c = points.mean(axis=0)
+    R = Rotation.from_rotvec(_unit(rng.normal(size=3)) * rng.uniform(0, 2 * np.pi)).as_matrix()
+    pts = (points - c) @ R.T + c
+    T = poses.copy()
+    T[:, :3, :3] = R @ poses[:, :3, :3]
+    T[:, :3, 3] = (poses[:, :3, 3] - c) @ R.T + c
+    pts = pts + np.clip(rng.normal(0, jitter, pts.shape), -jitter, jitter)
+    n_drop = int(rng.uniform(0, max_dropout) * len(pts))
+    if n_drop:
+        drop = rng.choice(len(pts), n_drop, replace=False)
+        keep = np.setdiff1d(np.arange(len(pts)), drop)
+        pts[drop] = pts[rng.choice(keep, n_drop)]
+    return pts, T
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+class GraspDataset:
+    """Indexable dataset of objects (usable by torch's DataLoader: items are numpy dicts)."""
+
+    def __init__(self, folder: Path, split: str = "train", view: str = "full", num_points: int = 1024,
+                 grasps_per_item: int = 100, positives_only: bool = True, augment: bool = True, seed: int = 0):
+        if view not in ("full", "single"):
+            raise InputError(f"view must be 'full' or 'single', got '{view}'")
+        self.folder, self.view = Path(folder), view
+        try:
+            files = json.loads((self.folder / "splits.json").read_text())[split]
+        except (OSError, KeyError, json.JSONDecodeError) as e:
+            raise InputError(f"'{folder}' has no split '{split}' in splits.json ({e}); run graspapp data generate") from None
+        self.records = [read_acronym(self.folder / f) for f in files]
+        self.meshes = []
+        for rec in self.records:
+            mesh = trimesh.load(rec.mesh_path, force="mesh")
+            mesh.apply_scale(rec.scale)
+            self.meshes.append(mesh)
+        if view == "single":
+            self.views = [np.load(self.folder / "views" / f"{Path(f).stem}.npz") for f in files]
+        self.num_points, self.grasps_per_item = num_points, grasps_per_item
+        self.positives_only, self.augment = positives_only, augment
+        self.rng = np.random.default_rng(seed)
+
+    def __len__(self) -> int:
+        return len(self.records)
+
+    def __getitem__(self, i: int) -> dict:
+        rng, rec = self.rng, self.records[i]
+        keep = rec.success if self.positives_only else np.ones(len(rec.transforms), bool)
+        if self.view == "full":
+            points, _ = trimesh.sample.sample_surface(self.meshes[i], self.num_points, seed=int(rng.integers(2**31)))
+        else:
+            v = self.views[i]
+            k = int(rng.integers(len(v["T_obj_cam"])))
+            points = v[f"points_{k}"].astype(np.float64)
+            keep = keep & v["visible"][k]
+            if len(points) == 0:
+                raise InputError(f"view {k} of object {i} is empty; re-render with other seeds")
+            points = points[rng.choice(len(points), self.num_points, replace=len(points) < self.num_points)]
+        idx = np.flatnonzero(keep)
+        if len(idx) == 0:
+            idx = np.arange(len(rec.transforms))  # nothing qualifies: fall back to all, flagged by success
+        pick = rng.choice(idx, self.grasps_per_item, replace=len(idx) < self.grasps_per_item)
+        poses = rec.transforms[pick]
+        if self.augment:
+            points, poses = augment(np.asarray(points, dtype=np.float64), poses, rng)
+        centroid = points.mean(axis=0)
+        return {"points": ((points - centroid) / TRANSLATION_SCALE).astype(np.float32),
+                "grasps": encode_grasps(poses, centroid).astype(np.float32),
+                "widths": (rec.qualities["width"][pick] if "width" in rec.qualities
+                           else np.full(len(pick), np.nan)).astype(np.float32),  # NaN: unknown
+                "success": rec.success[pick].astype(np.float32), "centroid": centroid.astype(np.float32)}
