@@ -59,7 +59,7 @@ class CollisionWorld:
     def __init__(self, kin: Kinematics, margin: float = 0.005):
         self.kin = kin
         self.model = kin.model
-        self.geom = kin.geom_model.copy() if hasattr(kin.geom_model, "copy") else kin.geom_model
+        self.geom = kin.geom_model.copy()
         self.margin = margin
         self._robot_geoms = list(range(len(self.geom.geometryObjects)))
         self._link_of = {i: self.model.frames[g.parentFrame].name for i, g in enumerate(self.geom.geometryObjects)}
@@ -99,7 +99,7 @@ class CollisionWorld:
             if joint != 0 or self.geom.geometryObjects[r].parentJoint != 0:  # the fixed base rests on the table
                 self.geom.addCollisionPair(pin.CollisionPair(r, gid))
         if joint != 0:  # attached: against the other obstacles too
-            for other, oid in self._obstacles.items():
+            for oid in self._obstacles.values():
                 if oid != gid and self.geom.geometryObjects[oid].parentJoint == 0:
                     self.geom.addCollisionPair(pin.CollisionPair(oid, gid))
         self._data = None
@@ -144,12 +144,9 @@ class CollisionWorld:
         if _ATTACHED in obst_names:
             if mode is not Mode.CARRY:
                 return False
-            other = (a if names[b] == _ATTACHED else b)
-            if other in self.gripper_geoms:
-                return False  # the fingers hold it
-            if names[other] in (_OBJECT, self._support):
-                return False
-            return True
+            other = a if names[b] == _ATTACHED else b
+            # the fingers hold it; it starts on the support; it replaces the observed object
+            return other not in self.gripper_geoms and names[other] not in (_OBJECT, self._support)
         if _OBJECT in obst_names:
             if mode is Mode.CARRY:
                 return False  # the object is now the attached one

@@ -56,7 +56,6 @@ def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None =
             stages.append(StageResult("scene", "object unstable on support", time.perf_counter() - t, {"error": str(e)}))
             record.update(failure_reason="object unstable on support", stages=[_stage_dict(s) for s in stages])
             return record
-        pipe.world.detach_object()
         pipe.add_workcell_boxes(cell.boxes)
         hw = PyBulletHardware(cell, SafetyLimits.for_robot(robot, pipe.kin),
                               np.random.default_rng(seed + 1) if pipe.cfg.sim.depth_noise else None)
