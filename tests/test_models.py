@@ -86,9 +86,9 @@ def test_vae_forward_and_safetensors_round_trip(tmp_path):
     with torch.no_grad():
         shape = vae.encode_shape(pts)
         mu, logvar = vae.encode(g, shape)
-        v, width, logit = vae.decode(mu, shape)
+        v, width = vae.decode(mu, shape)
     assert shape.shape == (2, 16) and mu.shape == logvar.shape == (2, 4)
-    assert v.shape == (2, 6) and width.shape == logit.shape == (2,) and (width >= 0).all()
+    assert v.shape == (2, 6) and width.shape == (2,) and (width >= 0).all()
     save_file(vae.state_dict(), tmp_path / "vae.safetensors")
     other = GraspVAE(cfg).eval()
     other.load_state_dict(load_file(tmp_path / "vae.safetensors"))

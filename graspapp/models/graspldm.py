@@ -2,8 +2,10 @@
 
 - ``GraspVAE``: a PVCNN shape encoder gives the shape latent; a FiLM-ResNet1D grasp encoder
   maps (grasp vector, shape latent) to a Gaussian over the grasp latent; a FiLM-ResNet1D
-  decoder maps (grasp latent, shape latent) to the grasp vector, the gripper width (users
-  ask for it; the paper has none) and a success logit (as the authors' VAE).
+  decoder maps (grasp latent, shape latent) to the grasp vector and the gripper width (users
+  ask for it; the paper has none). Trained on successful grasps only: the authors' VAE also
+  saw and predicted a success flag, which a generator that should only propose successes
+  does not need (the classifier scores grasps).
 - ``LatentDenoiser``: epsilon prediction on grasp latents, conditioned on diffusion time
   (random Fourier features) plus the projected shape latent, FiLM in every block; small,
   because the latent is 4-16 dimensional.
@@ -48,7 +50,7 @@ class GraspVAE(nn.Module):
         self.cfg = cfg
         self.shape_encoder = PVCNNEncoder(cfg.shape_dim, cfg.pvcnn_channels, cfg.pvcnn_resolutions)
         self.encoder = FiLMResNet1D(6, 2 * cfg.latent_dim, cfg.shape_dim, cfg.vae_channels)
-        self.decoder = FiLMResNet1D(cfg.latent_dim, 6 + 2, cfg.shape_dim, cfg.vae_channels)
+        self.decoder = FiLMResNet1D(cfg.latent_dim, 6 + 1, cfg.shape_dim, cfg.vae_channels)
 
     def encode_shape(self, points: torch.Tensor) -> torch.Tensor:
         """(B, N, 3) normalised points -> (B, shape_dim)."""
@@ -60,9 +62,9 @@ class GraspVAE(nn.Module):
         return mu, logvar.clamp(-12.0, 8.0)
 
     def decode(self, z: torch.Tensor, shape: torch.Tensor):
-        """-> grasp vector (B, 6), width (B,) in metres (>= 0), success logit (B,)."""
+        """-> grasp vector (B, 6), width (B,) in metres (>= 0)."""
         out = self.decoder(z, shape)
-        return out[:, :6], nn.functional.softplus(out[:, 6]) * 0.04, out[:, 7]
+        return out[:, :6], nn.functional.softplus(out[:, 6]) * 0.04
 
 
 class FourierTime(nn.Module):
@@ -116,11 +118,13 @@ def make_scheduler(name: str, cfg: GraspLDMConfig):
 
 def diffusion_loss(denoiser: LatentDenoiser, z0: torch.Tensor, shape: torch.Tensor,
                    generator: torch.Generator | None = None, task: torch.Tensor | None = None) -> torch.Tensor:
-    """The DDPM epsilon-prediction L2 loss on latents z0 (B, L)."""
-    sched = make_scheduler("ddpm", denoiser.cfg)
-    t = torch.randint(0, denoiser.cfg.timesteps, (len(z0),), generator=generator)
-    noise = torch.randn(z0.shape, generator=generator)
-    zt = sched.add_noise(z0, noise, t)
+    """The DDPM epsilon-prediction L2 loss on latents z0 (B, L) (forward process as
+    diffusers' ``add_noise``: z_t = sqrt(ab_t) z0 + sqrt(1 - ab_t) eps)."""
+    ab = alphas_cumprod(denoiser.cfg).float().to(z0.device)
+    t = torch.randint(0, denoiser.cfg.timesteps, (len(z0),), generator=generator).to(z0.device)
+    noise = torch.randn(z0.shape, generator=generator).to(z0.device)
+    a = ab[t][:, None]
+    zt = a.sqrt() * z0 + (1 - a).sqrt() * noise
     return nn.functional.mse_loss(denoiser(zt, t, shape, task), noise)
 
 
@@ -138,11 +142,12 @@ def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
     cfg = denoiser.cfg
     ab = alphas_cumprod(cfg).float()
     ts = list(range(0, cfg.timesteps, cfg.timesteps // steps))[::-1]
-    z = torch.randn((len(shape), cfg.latent_dim), generator=generator)
+    z = torch.randn((len(shape), cfg.latent_dim), generator=generator).to(shape.device)
+    ab = ab.to(shape.device)
     for i, t in enumerate(ts):
         a_t = ab[t]
-        a_prev = ab[ts[i + 1]] if i + 1 < len(ts) else torch.tensor(1.0)
-        eps = denoiser(z, torch.full((len(z),), t), shape, task)
+        a_prev = ab[ts[i + 1]] if i + 1 < len(ts) else torch.ones((), device=z.device)
+        eps = denoiser(z, torch.full((len(z),), t, device=z.device), shape, task)
         x0 = (z - (1 - a_t).sqrt() * eps) / a_t.sqrt()
         z = a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps
     return z
@@ -155,7 +160,7 @@ def sample_latents(denoiser: LatentDenoiser, shape: torch.Tensor, sampler: str =
     sched = make_scheduler(sampler, denoiser.cfg)
     steps = steps or {"ddpm": denoiser.cfg.timesteps, "ddim": 100}.get(sampler, 10)
     sched.set_timesteps(steps)
-    z = torch.randn((len(shape), denoiser.cfg.latent_dim), generator=generator)
+    z = torch.randn((len(shape), denoiser.cfg.latent_dim), generator=generator).to(shape.device)
     for t in sched.timesteps:
         eps = denoiser(z, t.expand(len(z)), shape, task)
         kwargs = {"generator": generator} if sampler in ("ddpm", "ddim") else {}

@@ -2,8 +2,11 @@
 grasps in GraspLDM's normalised representation, with the paper's online augmentation.
 
 One item = one object: ``points`` (num_points, 3) and ``grasps`` (grasps_per_item, 6) about
-the cloud centroid and scaled (see ``graspapp.geometry.grasp_vector``), plus ``widths``
-(metres, the closed width from the physics test; NaN where unknown) and ``success`` (0/1). Full clouds are sampled from the mesh surface; single-view
+the cloud centroid and scaled (see ``graspapp.geometry.grasp_vector``), the same grasps as
+``poses`` (4 x 4, metres, about the centroid), ``widths`` (metres, the closed width from the
+physics test; NaN where unknown), ``success`` (0/1) and ``regions`` (0 top, 1 body, 2 bottom;
+-1 where the file has none). ``positive_fraction`` draws that share from the successes and
+the rest from the failures (for the classifier); otherwise ``positives_only`` decides. Full clouds are sampled from the mesh surface; single-view
 clouds come from ``views/`` (``graspapp data render``) with only the grasps that view sees.
 
 Augmentation (training only): a rotation about a uniformly random axis on the whole sphere
@@ -31,11 +34,14 @@ from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, encode_grasps
 
 
 def augment(points: np.ndarray, poses: np.ndarray, rng: np.random.Generator, jitter: float = 0.005,
-            max_dropout: float = 0.4) -> tuple[np.ndarray, np.ndarray]:
-    """Rotate cloud and grasps together about the cloud centroid (uniform axis and angle),
-    jitter the points and drop up to ``max_dropout`` of them (replaced by duplicates)."""
+            max_dropout: float = 0.4, rotation: str = "sphere") -> tuple[np.ndarray, np.ndarray]:
+    """Rotate cloud and grasps together about the cloud centroid (uniform angle about a
+    uniformly random axis, or about +z only with ``rotation="z"``, which keeps the top / body /
+    bottom regions meaningful), jitter the points and drop up to ``max_dropout`` of them
+    (replaced by duplicates)."""
     c = points.mean(axis=0)
-    R = Rotation.from_rotvec(_unit(rng.normal(size=3)) * rng.uniform(0, 2 * np.pi)).as_matrix()
+    axis = _unit(rng.normal(size=3)) if rotation == "sphere" else np.array([0.0, 0.0, 1.0])
+    R = Rotation.from_rotvec(axis * rng.uniform(0, 2 * np.pi)).as_matrix()
     pts = (points - c) @ R.T + c
     T = poses.copy()
     T[:, :3, :3] = R @ poses[:, :3, :3]
@@ -49,6 +55,12 @@ def augment(points: np.ndarray, poses: np.ndarray, rng: np.random.Generator, jit
     return pts, T
 
 
+def _draw(idx: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    if len(idx) == 0 or n <= 0:
+        return np.zeros(0, int)
+    return rng.choice(idx, n, replace=len(idx) < n)
+
+
 def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
@@ -57,9 +69,13 @@ class GraspDataset:
     """Indexable dataset of objects (usable by torch's DataLoader: items are numpy dicts)."""
 
     def __init__(self, folder: Path, split: str = "train", view: str = "full", num_points: int = 1024,
-                 grasps_per_item: int = 100, positives_only: bool = True, augment: bool = True, seed: int = 0):
+                 grasps_per_item: int = 100, positives_only: bool = True, augment: bool = True, seed: int = 0,
+                 positive_fraction: float | None = None, rotation: str = "sphere"):
         if view not in ("full", "single"):
             raise InputError(f"view must be 'full' or 'single', got '{view}'")
+        if rotation not in ("sphere", "z"):
+            raise InputError(f"rotation must be 'sphere' or 'z', got '{rotation}'")
+        self.rotation = rotation
         self.folder, self.view = Path(folder), view
         try:
             files = json.loads((self.folder / "splits.json").read_text())[split]
@@ -75,6 +91,7 @@ class GraspDataset:
             self.views = [np.load(self.folder / "views" / f"{Path(f).stem}.npz") for f in files]
         self.num_points, self.grasps_per_item = num_points, grasps_per_item
         self.positives_only, self.augment = positives_only, augment
+        self.positive_fraction = positive_fraction
         self.rng = np.random.default_rng(seed)
 
     def __len__(self) -> int:
@@ -82,7 +99,7 @@ class GraspDataset:
 
     def __getitem__(self, i: int) -> dict:
         rng, rec = self.rng, self.records[i]
-        keep = rec.success if self.positives_only else np.ones(len(rec.transforms), bool)
+        keep = np.ones(len(rec.transforms), bool)
         if self.view == "full":
             points, _ = trimesh.sample.sample_surface(self.meshes[i], self.num_points, seed=int(rng.integers(2**31)))
         else:
@@ -93,15 +110,30 @@ class GraspDataset:
             if len(points) == 0:
                 raise InputError(f"view {k} of object {i} is empty; re-render with other seeds")
             points = points[rng.choice(len(points), self.num_points, replace=len(points) < self.num_points)]
-        idx = np.flatnonzero(keep)
-        if len(idx) == 0:
-            idx = np.arange(len(rec.transforms))  # nothing qualifies: fall back to all, flagged by success
-        pick = rng.choice(idx, self.grasps_per_item, replace=len(idx) < self.grasps_per_item)
+        if self.positive_fraction is not None:
+            seen = keep  # single view: the grasps this view sees; full: all
+            n_pos = int(round(self.positive_fraction * self.grasps_per_item))
+            pick = np.concatenate([_draw(np.flatnonzero(seen & rec.success), n_pos, rng),
+                                   _draw(np.flatnonzero(seen & ~rec.success), self.grasps_per_item - n_pos, rng)])
+            if len(pick) < self.grasps_per_item:  # one class missing in this view
+                pick = np.concatenate([pick, _draw(np.flatnonzero(seen), self.grasps_per_item - len(pick), rng)])
+        else:
+            if self.positives_only:
+                keep = keep & rec.success
+            idx = np.flatnonzero(keep)
+            if len(idx) == 0:
+                idx = np.arange(len(rec.transforms))  # nothing qualifies: fall back to all, flagged by success
+            pick = _draw(idx, self.grasps_per_item, rng)
         poses = rec.transforms[pick]
         if self.augment:
-            points, poses = augment(np.asarray(points, dtype=np.float64), poses, rng)
+            points, poses = augment(np.asarray(points, dtype=np.float64), poses, rng, rotation=self.rotation)
         centroid = points.mean(axis=0)
-        return {"points": ((points - centroid) / TRANSLATION_SCALE).astype(np.float32),
+        regions = rec.extra.get("grasps/regions")
+        rel = poses.copy()
+        rel[:, :3, 3] -= centroid
+        return {"poses": rel.astype(np.float32),
+                "regions": (np.asarray(regions)[pick] if regions is not None else np.full(len(pick), -1)).astype(np.int64),
+                "points": ((points - centroid) / TRANSLATION_SCALE).astype(np.float32),
                 "grasps": encode_grasps(poses, centroid).astype(np.float32),
                 "widths": (rec.qualities["width"][pick] if "width" in rec.qualities
                            else np.full(len(pick), np.nan)).astype(np.float32),  # NaN: unknown

@@ -1,0 +1,42 @@
+"""``graspapp train STAGE``: the training stages of GraspLDM on a data engine dataset.
+
+    graspapp train vae --out RUN [--config configs/train.toml] [--set vae.steps=500]
+    graspapp train ddm --out RUN        # needs RUN/vae.*
+    graspapp train task --out RUN       # needs RUN/vae.*
+    graspapp train classifier --out RUN
+    graspapp train all --out RUN        # the four in order
+
+Rerun the same command to resume an interrupted stage; a finished stage is skipped.
+Multi-GPU: ``torchrun --nproc_per_node N -m graspapp.cli.main train vae --out RUN``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from graspapp.config import apply_overrides, from_dict, read_toml
+from graspapp.robots import robots_dir
+
+DEFAULT_TRAIN = robots_dir().parent / "configs" / "train.toml"
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("train", help="train the VAE, latent diffusion, task model or classifier")
+    p.add_argument("stage", choices=["vae", "ddm", "task", "classifier", "all"])
+    p.add_argument("--out", type=Path, required=True, help="run folder (checkpoints, metrics, cards)")
+    p.add_argument("--config", type=Path, default=None, help=f"training config TOML (default: {DEFAULT_TRAIN.name})")
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config value, e.g. --set vae.steps=500 or --set view=full (repeatable)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from graspapp.training.stages import STAGES, TrainConfig, train_stage
+
+    path = args.config or (DEFAULT_TRAIN if DEFAULT_TRAIN.exists() else None)
+    data = apply_overrides(read_toml(path) if path else {}, args.overrides)
+    cfg = from_dict(TrainConfig, data, str(path or "config"))
+    for stage in STAGES if args.stage == "all" else [args.stage]:
+        last = train_stage(cfg, stage, args.out)
+        print(f"{stage}: {last}")
+    return 0

@@ -1,0 +1,288 @@
+"""The four training stages of graspapp's GraspLDM, on the data engine's output.
+
+- ``vae``: PVCNN shape encoder + FiLM grasp VAE on successful grasps: MSE on the normalised
+  [t, mrp] (weights 1, 1, summed over the six numbers), L1 on the closed width (where the
+  data has it), KL weighted 1e-7 -> 0.1 linearly over the first half of training, then held.
+- ``ddm``: the latent denoiser, VAE frozen, on *sampled* latents z = mu + sigma * eps of the
+  VAE's encoder. The frozen encoder's outputs are cached once per run
+  (``cache_clouds`` augmented clouds per object, ``RUN/<stage>_cache.safetensors``), so a
+  step costs only the small denoiser.
+- ``task``: the same denoiser with a region embedding (top / body / bottom), VAE frozen;
+  its cache rotates clouds about +z only so "top" keeps its meaning.
+- ``classifier``: :class:`graspapp.models.classifier.GraspClassifier` on half successes,
+  half physics failures per cloud, of which ``synthetic_negatives`` of the successes are
+  turned into synthetic failures (pushed 3-11 cm along or against the approach axis, some
+  also rotated 20-60 degrees), as the authors did.
+
+Example::
+
+    cfg = load_config(TrainConfig, "configs/train.toml")
+    train_stage(cfg, "vae", Path("runs/single"))
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+from scipy.spatial.transform import Rotation
+from torch import nn
+
+from graspapp.config import to_dict
+from graspapp.errors import ConfigError, InputError
+from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
+from graspapp.models.classifier import GraspClassifier, gripper_points
+from graspapp.models.graspldm import GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
+from graspapp.training.datasets import GraspDataset
+from graspapp.training.trainer import fit, pick_device
+
+STAGES = ("vae", "ddm", "task", "classifier")
+NUM_TASKS = 3  # top, body, bottom (graspapp.data.sampling.REGIONS)
+
+
+@dataclass
+class StageConfig:
+    steps: int = 1000
+    lr: float = 1e-3
+    batch: int = 8                  # clouds per step (vae, classifier) or latents per step (ddm, task)
+    grasps_per_object: int = 32     # grasps drawn per cloud
+    grad_clip: float = 0.5
+    ema: float = 0.99
+    log_every: int = 25
+    save_every: int = 250
+
+
+@dataclass
+class TrainConfig:
+    data: str = "~/.cache/graspapp/datasets/default-v0"
+    view: str = "single"            # "single": rendered partial views (graspapp data render); "full": mesh surface
+    num_points: int = 1024
+    seed: int = 0
+    threads: int = 2                # torch CPU threads while training
+    device: str = "auto"            # auto: CUDA when present
+    model: GraspLDMConfig = field(default_factory=GraspLDMConfig)
+    kl_start: float = 1e-7
+    kl_end: float = 0.1
+    kl_anneal: float = 0.5          # fraction of the VAE steps over which the KL weight rises
+    width_weight: float = 1.0
+    cache_clouds: int = 16
+    classifier_crop: int = 96
+    synthetic_negatives: float = 0.25
+    vae: StageConfig = field(default_factory=lambda: StageConfig(steps=3000))
+    ddm: StageConfig = field(default_factory=lambda: StageConfig(steps=6000, batch=512, ema=0.999))
+    task: StageConfig = field(default_factory=lambda: StageConfig(steps=4000, batch=512, ema=0.999))
+    classifier: StageConfig = field(default_factory=lambda: StageConfig(steps=2000, grasps_per_object=32))
+
+
+# ---------------------------------------------------------------------------------------------
+# objectives
+
+
+class VAEObjective(nn.Module):
+    def __init__(self, vae: GraspVAE, cfg: TrainConfig, steps: int):
+        super().__init__()
+        self.model, self.cfg, self.steps = vae, cfg, steps
+
+    def kl_weight(self, step: int) -> float:
+        c = self.cfg
+        f = min(1.0, step / max(1.0, c.kl_anneal * self.steps))
+        return c.kl_start + (c.kl_end - c.kl_start) * f
+
+    def forward(self, batch: dict, step: int):
+        vae = self.model
+        B, G, _ = batch["grasps"].shape
+        shape = vae.encode_shape(batch["points"]).repeat_interleave(G, dim=0)
+        g = batch["grasps"].reshape(B * G, 6)
+        mu, logvar = vae.encode(g, shape)
+        z = mu + (0.5 * logvar).exp() * torch.randn_like(mu)
+        rec, width = vae.decode(z, shape)
+        recon = ((rec - g) ** 2).sum(1).mean()
+        kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(1)).mean()
+        w_true = batch["widths"].reshape(-1)
+        known = torch.isfinite(w_true)
+        width_l1 = (width[known] - w_true[known]).abs().mean() / 0.01 if known.any() else rec.new_zeros(())
+        kw = self.kl_weight(step)
+        loss = recon + kw * kl + self.cfg.width_weight * width_l1
+        return loss, {"recon": recon.item(), "kl": kl.item(), "width_cm": width_l1.item(), "kl_weight": kw}
+
+
+class DDMObjective(nn.Module):
+    def __init__(self, denoiser: LatentDenoiser):
+        super().__init__()
+        self.model = denoiser
+
+    def forward(self, batch: dict, step: int):
+        z = batch["mu"] + (0.5 * batch["logvar"]).exp() * torch.randn_like(batch["mu"])
+        loss = diffusion_loss(self.model, z, batch["shape"], task=batch.get("task"))
+        return loss, {}
+
+
+class ClassifierObjective(nn.Module):
+    def __init__(self, clf: GraspClassifier):
+        super().__init__()
+        self.model = clf
+
+    def forward(self, batch: dict, step: int):
+        logits = self.model(batch["points"], batch["poses"])
+        y = batch["label"]
+        loss = nn.functional.binary_cross_entropy_with_logits(logits, y)
+        acc = ((logits > 0).float() == y).float().mean()
+        return loss, {"accuracy": acc.item()}
+
+
+# ---------------------------------------------------------------------------------------------
+# batches
+
+
+def _collate(ds: GraspDataset, step: int, rank: int, seed: int, n: int) -> dict:
+    rng = np.random.default_rng([seed, rank, step])
+    ds.rng = rng
+    items = [ds[int(i)] for i in rng.integers(0, len(ds), n)]
+    return {k: torch.from_numpy(np.stack([it[k] for it in items])) for k in items[0]}
+
+
+def synthetic_negatives(poses: np.ndarray, label: np.ndarray, fraction: float, rng: np.random.Generator):
+    """Turn ``fraction`` of the successful grasps into failures: pushed 3-11 cm along or
+    against the approach axis (+z), half of them also rotated 20-60 degrees."""
+    pos = np.flatnonzero(label > 0.5)
+    pick = pos[rng.random(len(pos)) < fraction]
+    if len(pick) == 0:
+        return poses, label
+    poses, label = poses.copy(), label.copy()
+    shift = rng.uniform(0.03, 0.11, len(pick)) * rng.choice([-1.0, 1.0], len(pick))
+    poses[pick, :3, 3] += poses[pick, :3, 2] * shift[:, None]
+    rot = pick[rng.random(len(pick)) < 0.5]
+    if len(rot):
+        axes = rng.normal(size=(len(rot), 3))
+        axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+        dR = Rotation.from_rotvec(axes * np.deg2rad(rng.uniform(20, 60, len(rot)))[:, None]).as_matrix()
+        poses[rot, :3, :3] = poses[rot, :3, :3] @ dR
+    label[pick] = 0.0
+    return poses, label
+
+
+# ---------------------------------------------------------------------------------------------
+# latent cache for the diffusion stages
+
+
+@torch.no_grad()
+def build_latent_cache(vae: GraspVAE, ds: GraspDataset, clouds: int, grasps: int, seed: int, device) -> dict:
+    """For every object, ``clouds`` augmented clouds: shape latent, the grasps' posterior
+    (mu, logvar) and their regions."""
+    vae.eval().to(device)
+    out = {"shape": [], "mu": [], "logvar": [], "task": []}
+    for i in range(len(ds)):
+        for k in range(clouds):
+            ds.rng = np.random.default_rng([seed, 7, i, k])
+            it = ds[i]
+            shape = vae.encode_shape(torch.from_numpy(it["points"])[None].to(device))
+            mu, logvar = vae.encode(torch.from_numpy(it["grasps"]).to(device), shape.expand(grasps, -1))
+            out["shape"].append(shape[0].cpu())
+            out["mu"].append(mu.cpu())
+            out["logvar"].append(logvar.cpu())
+            out["task"].append(torch.from_numpy(it["regions"]))
+        if (i + 1) % 50 == 0 or i + 1 == len(ds):
+            print(f"[cache] {i + 1}/{len(ds)} objects", file=sys.stderr, flush=True)
+    return {k: torch.stack(v).contiguous() for k, v in out.items()}
+
+
+def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, with_task: bool) -> dict:
+    g = torch.Generator().manual_seed(int(np.random.default_rng([seed, rank, step]).integers(2**62)))
+    M, G = cache["mu"].shape[:2]
+    m = torch.randint(0, M, (n,), generator=g)
+    j = torch.randint(0, G, (n,), generator=g)
+    batch = {"shape": cache["shape"][m], "mu": cache["mu"][m, j], "logvar": cache["logvar"][m, j]}
+    if with_task:
+        batch["task"] = cache["task"][m, j]
+    return batch
+
+
+# ---------------------------------------------------------------------------------------------
+# entry point
+
+
+def model_config_from(card: dict) -> GraspLDMConfig:
+    fields = {f.name: f for f in dataclasses.fields(GraspLDMConfig)}
+    return GraspLDMConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in card["model"].items() if k in fields})
+
+
+def load_vae(run: Path, device="cpu") -> tuple[GraspVAE, dict]:
+    card_path = run / "vae.json"
+    if not card_path.exists():
+        raise InputError(f"no trained VAE in '{run}'; run `graspapp train vae --out {run}` first")
+    card = json.loads(card_path.read_text())
+    vae = GraspVAE(model_config_from(card))
+    vae.load_state_dict(load_file(run / "vae.safetensors"))
+    return vae.to(device).eval(), card
+
+
+def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
+    if stage not in STAGES:
+        raise ConfigError(f"unknown training stage '{stage}'; choose one of {', '.join(STAGES)}")
+    if cfg.view not in ("single", "full"):
+        raise ConfigError(f"view must be 'single' or 'full', got '{cfg.view}'")
+    data = Path(cfg.data).expanduser()
+    if cfg.view == "single" and not (data / "views").is_dir():
+        raise InputError(f"'{data}' has no views/; run `graspapp data render {data}` first or set view = \"full\"")
+    torch.set_num_threads(cfg.threads)
+    torch.manual_seed(cfg.seed)
+    device = pick_device(cfg.device)
+    sc: StageConfig = getattr(cfg, stage)
+    meta = {"config": to_dict(cfg), "model": to_dict(cfg.model), "data": str(data), "view": cfg.view}
+    manifest = data / "manifest.json"
+    if manifest.exists():
+        objects = json.loads(manifest.read_text())
+        meta["dataset"] = {"objects": len(objects), "grasps": sum(o.get("grasps", 0) for o in objects)}
+    common = dict(steps=sc.steps, lr=sc.lr, grad_clip=sc.grad_clip, ema=sc.ema, log_every=sc.log_every,
+                  save_every=sc.save_every, device=device)
+
+    if stage == "vae":
+        ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed)
+        meta["train_objects"] = len(ds)
+        objective = VAEObjective(GraspVAE(cfg.model), cfg, sc.steps)
+        return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
+
+    if stage in ("ddm", "task"):
+        vae, vae_card = load_vae(run, device)
+        meta["model"] = vae_card["model"]  # the denoiser must match the VAE it samples for
+        mcfg = model_config_from(vae_card)
+        cache_path = run / f"{stage}_cache.safetensors"
+        if cache_path.exists():
+            cache = load_file(cache_path)
+        else:
+            ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
+                              rotation="z" if stage == "task" else "sphere")
+            cache = build_latent_cache(vae, ds, cfg.cache_clouds, sc.grasps_per_object, cfg.seed, device)
+            save_file(cache, cache_path)
+        if stage == "task" and (cache["task"] < 0).any():
+            raise InputError(f"'{data}' lacks grasps/regions labels; the task model needs the data engine's output")
+        meta["train_latents"] = int(cache["mu"].shape[0] * cache["mu"].shape[1])
+        den = LatentDenoiser(mcfg, num_tasks=NUM_TASKS if stage == "task" else 0)
+        return fit(DDMObjective(den), lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, stage == "task"),
+                   run, stage, meta=meta, **common)
+
+    from graspapp.robots import load_gripper
+    ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
+                      positive_fraction=0.5)
+    meta["train_objects"] = len(ds)
+    meta["classifier"] = {"crop": cfg.classifier_crop, "gripper": "franka_hand"}
+    clf = GraspClassifier(gripper_points(load_gripper("franka_hand")), crop=cfg.classifier_crop)
+
+    def batch_fn(step: int, rank: int) -> dict:
+        b = _collate(ds, step, rank, cfg.seed, sc.batch)
+        rng = np.random.default_rng([cfg.seed, rank, step, 1])
+        poses, labels = [], []
+        for p, y in zip(b["poses"].numpy(), b["success"].numpy()):
+            p2, y2 = synthetic_negatives(p.astype(np.float64), y, cfg.synthetic_negatives, rng)
+            poses.append(p2)
+            labels.append(y2)
+        return {"points": b["points"] * TRANSLATION_SCALE, "poses": torch.tensor(np.stack(poses), dtype=torch.float32),
+                "label": torch.tensor(np.stack(labels), dtype=torch.float32)}
+
+    return fit(ClassifierObjective(clf), batch_fn, run, stage, meta=meta, **common)
