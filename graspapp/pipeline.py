@@ -45,6 +45,7 @@ class RankingConfig:
     threshold: float = 0.3
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
+    options: dict = field(default_factory=dict)  # ranker-specific (classifier: weights)
 
 
 @dataclass(frozen=True)
@@ -86,7 +87,7 @@ class Pipeline:
         self.kin = Kinematics(self.robot)
         self.world = CollisionWorld(self.kin)
         self.generator = make_generator(cfg.generator.name, gripper=self.gripper, **cfg.generator.options)
-        self.ranker = make_ranker(cfg.ranking.name, gripper=self.gripper)
+        self.ranker = make_ranker(cfg.ranking.name, gripper=self.gripper, **cfg.ranking.options)
         self.planner = PickPlanner(self.kin, self.world, cfg.planner)
 
     def add_workcell_boxes(self, boxes) -> None:

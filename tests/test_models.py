@@ -59,7 +59,7 @@ def test_samplers_are_interchangeable_on_one_network(sampler):
     pytest.importorskip("diffusers")
     from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, diffusion_loss, sample_latents
     torch.manual_seed(0)
-    cfg = GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_channels=(8,))
+    cfg = GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1)
     den = LatentDenoiser(cfg, cond_dim=16)
     opt = torch.optim.Adam(den.parameters(), 1e-3)
     shape = torch.randn(32, 8)
@@ -100,7 +100,7 @@ def test_hand_written_ddim_equals_diffusers_ddim():
     pytest.importorskip("diffusers")
     from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, ddim_sample, sample_latents
     torch.manual_seed(0)
-    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_channels=(8,)), cond_dim=16).eval()
+    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1), cond_dim=16).eval()
     shape = torch.randn(6, 8)
     ours = ddim_sample(den, shape, steps=20, generator=torch.Generator().manual_seed(3))
     ref = sample_latents(den, shape, "ddim", steps=20, generator=torch.Generator().manual_seed(3))

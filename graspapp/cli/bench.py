@@ -3,6 +3,11 @@
 ``graspapp bench pipeline`` times each stage of full simulated trials (perception,
 generation, ranking, planning and the observation -> first executable plan total; goal:
 median under 1 s on a 2-core CPU) and writes ``--out DIR/summary.json``.
+
+``graspapp bench sampling`` is the paper's Table 1 on this CPU: seconds to sample 100 and
+1000 grasps per sampler (median of ``--repeats`` runs, cloud encoding and decoding included,
+one torch thread), with ``--success SUMMARY`` adding the success column from a
+``graspapp eval success`` summary.
 """
 
 from __future__ import annotations
@@ -29,6 +34,15 @@ def add_parser(sub) -> None:
     q.add_argument("--out", type=Path, default=None, help="folder for summary.json")
     add_config_args(q)
     q.set_defaults(func=run_pipeline)
+    s = bsub.add_parser("sampling", help="sampling time per sampler for 100 and 1000 grasps (paper Table 1)")
+    s.add_argument("--weights", default="graspldm_single", help="shipped weights name or a graspapp train run")
+    s.add_argument("--repeats", type=int, default=5)
+    s.add_argument("--threads", type=int, default=1)
+    s.add_argument("--samplers", default="graspvae,ddpm,ddim,dpmsolver++,unipc",
+                   help="comma list (graspvae = no diffusion)")
+    s.add_argument("--success", type=Path, default=None, help="an eval success summary.json for the success column")
+    s.add_argument("--out", type=Path, default=None, help="folder for summary.json")
+    s.set_defaults(func=run_sampling)
 
 
 def run_pipeline(args) -> int:
@@ -61,4 +75,50 @@ def run_pipeline(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"robot": cfg.robot, "generator": cfg.generator.name,
                                                   "ranker": cfg.ranking.name, "stages": rows}, indent=2))
+    return 0
+
+
+def run_sampling(args) -> int:
+    import torch
+
+    from graspapp.generators import make_generator
+    from graspapp.robots import load_gripper
+    from graspapp.types import PointCloud
+
+    gripper = load_gripper("franka_hand")
+    rng = np.random.default_rng(0)
+    # a 6 x 8 x 10 cm box seen from one side, 2000 points: the cost does not depend on the shape
+    pts = rng.uniform(-1, 1, (2000, 3)) * [0.03, 0.04, 0.05]
+    pts[:, 0] = 0.03
+    cloud = PointCloud(pts, "bench")
+    success = json.loads(args.success.read_text())["generators"] if args.success else {}
+    rows = []
+    for name in args.samplers.split(","):
+        opts = {"weights": args.weights, "threads": args.threads}
+        gen = make_generator("graspvae", gripper, **opts) if name == "graspvae" else \
+            make_generator("graspldm", gripper, sampler=name, **opts)
+        torch.set_num_threads(args.threads)
+        gen.generate(cloud, 10, seed=0)  # warm-up (imports, allocator)
+        row = {"sampler": name}
+        for n in (100, 1000):
+            ts = []
+            for r in range(args.repeats if n == 100 or name != "ddpm" else max(1, args.repeats // 2)):
+                t0 = time.perf_counter()
+                gen.generate(cloud, n, seed=r)
+                ts.append(time.perf_counter() - t0)
+            row[f"{n}_s"] = float(np.median(ts))
+        spec = "graspvae" if name == "graspvae" else f"graspldm:{name}"
+        row["success_median"] = success.get(spec, {}).get("median")
+        rows.append(row)
+        print(f"{name:12s} 100: {row['100_s'] * 1000:8.1f} ms   1000: {row['1000_s'] * 1000:8.1f} ms", flush=True)
+    print(f"\n{'sampler':12s} {'steps':>6s} {'100 grasps':>11s} {'1000 grasps':>12s} {'success':>8s}   "
+          f"(median of {args.repeats}, {args.threads} thread(s), encoding included)")
+    steps = {"graspvae": 0, "ddpm": 1000, "ddim": 100}
+    for row in rows:
+        sc = f"{row['success_median']:.3f}" if row["success_median"] is not None else "-"
+        print(f"{row['sampler']:12s} {steps.get(row['sampler'], 10):6d} {row['100_s']:10.3f}s {row['1000_s']:11.3f}s {sc:>8s}")
+    out = args.out or Path("out") / time.strftime("bench-sampling-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps({"weights": args.weights, "threads": args.threads,
+                                                  "repeats": args.repeats, "samplers": rows}, indent=2))
     return 0

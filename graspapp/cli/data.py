@@ -44,6 +44,8 @@ def add_parser(sub) -> None:
     r.set_defaults(func=run_render)
     s = dsub.add_parser("stats", help="counts, positive rates and regions of a dataset")
     s.add_argument("folder", type=Path)
+    s.add_argument("--refresh", action="store_true",
+                   help="rewrite manifest.json and splits.json from the objects finished so far (a partial dataset)")
     s.set_defaults(func=run_stats)
 
 
@@ -79,11 +81,17 @@ def _print_stats(objects: list[dict], splits: dict) -> None:
 
 
 def run_stats(args) -> int:
+    if args.refresh:
+        from graspapp.data.generate import DataPreset, write_manifest
+        from graspapp.config import from_dict
+        preset = from_dict(DataPreset, json.loads((args.folder / "preset.json").read_text()), "preset.json")
+        write_manifest(args.folder, preset)
     try:
         objects = json.loads((args.folder / "manifest.json").read_text())
         splits = json.loads((args.folder / "splits.json").read_text())
     except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"'{args.folder}' is not a finished dataset (manifest.json/splits.json): {e}") from None
+        raise InputError(f"'{args.folder}' is not a finished dataset (manifest.json/splits.json): {e}; "
+                         "--refresh writes them for the objects finished so far") from None
     _print_stats(objects, splits)
     return 0
 

@@ -11,7 +11,7 @@ from graspapp.errors import GraspAppError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from graspapp.cli import bench, data, grasp, info, train, trial
+    from graspapp.cli import bench, data, evaluate, grasp, info, train, trial
 
     parser = argparse.ArgumentParser(prog="graspapp", description="GraspLDM grasp synthesis carried to a robot.")
     parser.add_argument("--version", action="version", version=f"graspapp {__version__}")
@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_parser(sub)
     data.add_parser(sub)
     train.add_parser(sub)
+    evaluate.add_parser(sub)
     return parser
 
 

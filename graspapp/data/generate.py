@@ -19,6 +19,7 @@ Example::
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing as mp
 import time
@@ -147,6 +148,21 @@ def _worker(args):
     return str(label_object(preset, index, family, out))
 
 
+def is_test_mesh(mesh_id: str, preset: DataPreset) -> bool:
+    """The split by mesh id: a stable hash of (seed, id), so an object's split never changes
+    as a dataset grows (a partial dataset's test objects stay test objects)."""
+    h = int.from_bytes(hashlib.sha256(f"{preset.seed}:{mesh_id}".encode()).digest()[:8], "big")
+    return h / 2**64 < preset.test_fraction
+
+
+def write_manifest(out: Path, preset: DataPreset) -> dict:
+    """manifest.json and splits.json for the objects finished so far."""
+    m = manifest(out, preset)
+    (out / "manifest.json").write_text(json.dumps(m["objects"], indent=1))
+    (out / "splits.json").write_text(json.dumps(m["splits"], indent=1))
+    return m
+
+
 def manifest(out: Path, preset: DataPreset) -> dict:
     """Per-object counts and positive rates, categories, licence; splits by mesh id."""
     import h5py
@@ -164,15 +180,9 @@ def manifest(out: Path, preset: DataPreset) -> dict:
                             "grasps": int(len(ok)),
                             "positives": int(ok.sum()), "positive_rate": round(float(ok.mean()), 4),
                             "regions": {r: int((regions == i).sum()) for i, r in enumerate(REGIONS)}})
-    rng = np.random.default_rng(preset.seed)
     splits = {"train": [], "test": []}
-    for cat in sorted({o["category"] for o in objects}):
-        meshes = sorted({Path(o["mesh"]).stem for o in objects if o["category"] == cat})
-        n_test = max(1, int(round(len(meshes) * preset.test_fraction))) if len(meshes) > 1 else 0
-        test = set(rng.choice(meshes, n_test, replace=False).tolist()) if n_test else set()
-        for o in objects:
-            if o["category"] == cat:
-                splits["test" if Path(o["mesh"]).stem in test else "train"].append(o["file"])
+    for o in objects:
+        splits["test" if is_test_mesh(Path(o["mesh"]).stem, preset) else "train"].append(o["file"])
     return {"objects": objects, "splits": splits}
 
 
@@ -202,7 +212,4 @@ def generate(preset: DataPreset, out: Path, workers: int = 1,
         with mp.get_context("spawn").Pool(workers) as pool:
             for _ in pool.imap_unordered(_worker, pending):
                 step()
-    m = manifest(out, preset)
-    (out / "manifest.json").write_text(json.dumps(m["objects"], indent=1))
-    (out / "splits.json").write_text(json.dumps(m["splits"], indent=1))
-    return m
+    return write_manifest(out, preset)

@@ -7,8 +7,9 @@
   saw and predicted a success flag, which a generator that should only propose successes
   does not need (the classifier scores grasps).
 - ``LatentDenoiser``: epsilon prediction on grasp latents, conditioned on diffusion time
-  (random Fourier features) plus the projected shape latent, FiLM in every block; small,
-  because the latent is 4-16 dimensional.
+  (random Fourier features) plus the projected shape latent, FiLM in every block. The
+  default backbone is a residual MLP (0.4 M parameters), because the latent is 4-16
+  dimensional; ``denoiser = "resnet1d"`` builds the authors' ResNet1D (32-256) instead.
 - Samplers are diffusers' schedulers on the same network: ``ddpm`` (1000 steps), ``ddim``,
   ``dpmsolver++`` and ``unipc`` (few-step solvers); all use the training noise schedule.
 
@@ -28,16 +29,21 @@ import torch
 from torch import nn
 
 from graspapp.models.pvcnn import PVCNNEncoder
-from graspapp.models.resnet1d import FiLMResNet1D
+from graspapp.errors import ConfigError
+from graspapp.models.resnet1d import FiLMResMLP, FiLMResNet1D
 
 
 @dataclass(frozen=True)
 class GraspLDMConfig:
     shape_dim: int = 192            # 3 x 64, the paper's full-cloud shape latent
     latent_dim: int = 4             # grasp latent (4 full cloud, 16 single view)
-    vae_channels: tuple[int, ...] = (32, 64, 128, 256)
-    denoiser_channels: tuple[int, ...] = (32, 64)
-    pvcnn_channels: tuple[int, ...] = (48, 96)
+    vae_channels: tuple[int, ...] = (32, 64, 128)   # the authors': 32-64-128-256 at length 16
+    vae_length: int = 8
+    denoiser: str = "mlp"                           # "mlp" (FiLMResMLP) or "resnet1d" (the authors')
+    denoiser_width: int = 192
+    denoiser_blocks: int = 3
+    denoiser_channels: tuple[int, ...] = (32, 64, 128, 256)  # resnet1d only
+    pvcnn_channels: tuple[int, ...] = (32, 64)      # the authors': 48, 96
     pvcnn_resolutions: tuple[int, ...] = (16, 8)
     timesteps: int = 1000
     beta_start: float = 5e-5
@@ -49,8 +55,8 @@ class GraspVAE(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.shape_encoder = PVCNNEncoder(cfg.shape_dim, cfg.pvcnn_channels, cfg.pvcnn_resolutions)
-        self.encoder = FiLMResNet1D(6, 2 * cfg.latent_dim, cfg.shape_dim, cfg.vae_channels)
-        self.decoder = FiLMResNet1D(cfg.latent_dim, 6 + 1, cfg.shape_dim, cfg.vae_channels)
+        self.encoder = FiLMResNet1D(6, 2 * cfg.latent_dim, cfg.shape_dim, cfg.vae_channels, cfg.vae_length)
+        self.decoder = FiLMResNet1D(cfg.latent_dim, 6 + 1, cfg.shape_dim, cfg.vae_channels, cfg.vae_length)
 
     def encode_shape(self, points: torch.Tensor) -> torch.Tensor:
         """(B, N, 3) normalised points -> (B, shape_dim)."""
@@ -86,7 +92,12 @@ class LatentDenoiser(nn.Module):
         self.time = nn.Sequential(FourierTime(64), nn.Linear(64, cond_dim), nn.SiLU())
         self.shape = nn.Linear(cfg.shape_dim, cond_dim)
         self.task = nn.Embedding(num_tasks, cond_dim) if num_tasks else None
-        self.net = FiLMResNet1D(cfg.latent_dim, cfg.latent_dim, cond_dim, cfg.denoiser_channels, length=8)
+        if cfg.denoiser == "mlp":
+            self.net = FiLMResMLP(cfg.latent_dim, cfg.latent_dim, cond_dim, cfg.denoiser_width, cfg.denoiser_blocks)
+        elif cfg.denoiser == "resnet1d":
+            self.net = FiLMResNet1D(cfg.latent_dim, cfg.latent_dim, cond_dim, cfg.denoiser_channels, length=16)
+        else:
+            raise ConfigError(f"model.denoiser must be 'mlp' or 'resnet1d', got '{cfg.denoiser}'")
 
     def forward(self, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
                 task: torch.Tensor | None = None) -> torch.Tensor:

@@ -53,3 +53,25 @@ class FiLMResNet1D(nn.Module):
         for block in self.blocks:
             h = block(h, cond)
         return self.out(h.mean(dim=2))
+
+
+class FiLMResMLP(nn.Module):
+    """A residual MLP with FiLM from the condition in every block: the denoiser backbone for
+    a 4-16-dimensional latent, where a 1D-conv ResNet spends its time on a sequence the latent
+    does not have."""
+
+    def __init__(self, in_dim: int, out_dim: int, cond_dim: int, width: int = 256, blocks: int = 3):
+        super().__init__()
+        self.lift = nn.Linear(in_dim, width)
+        self.norms = nn.ModuleList(nn.LayerNorm(width) for _ in range(blocks))
+        self.films = nn.ModuleList(nn.Linear(cond_dim, 2 * width) for _ in range(blocks))
+        self.fcs = nn.ModuleList(nn.Sequential(nn.Linear(width, width), nn.SiLU(), nn.Linear(width, width))
+                                 for _ in range(blocks))
+        self.out = nn.Sequential(nn.SiLU(), nn.Linear(width, out_dim))
+
+    def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
+        h = self.lift(x)
+        for norm, film, fc in zip(self.norms, self.films, self.fcs):
+            scale, shift = film(cond).chunk(2, dim=1)
+            h = h + fc(norm(h) * (1 + scale) + shift)
+        return self.out(h)

@@ -1,0 +1,84 @@
+"""``graspapp eval``: the paper's measurements of the grasp generators.
+
+    graspapp eval success --data DIR [--generators graspldm:ddim,graspvae,antipodal] [--view single]
+    graspapp eval emd --data DIR [--generators ...]
+    graspapp eval task --data DIR
+
+Each writes ``--out DIR/summary.json`` (per-object figures, medians, settings) besides its
+printed table (and, for success, a box plot PNG).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+DEFAULT_SPECS = "graspldm:ddim,graspldm:ddpm,graspldm:dpmsolver++,graspvae,antipodal"
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("eval", help="measure generators: physics success, SE(3) EMD, task precision")
+    esub = p.add_subparsers(dest="eval", required=True)
+    for name, helptext in [("success", "physics success on held-out objects (box plot, median, IQR)"),
+                           ("emd", "SE(3) EMD between generated and dataset grasps"),
+                           ("task", "precision of region-conditioned (top/body/bottom) sampling")]:
+        q = esub.add_parser(name, help=helptext)
+        q.add_argument("--data", type=Path, default=Path("~/.cache/graspapp/datasets/default-v0").expanduser(),
+                       help="data engine dataset (its test split is evaluated)")
+        q.add_argument("--weights", default="graspldm_single", help="shipped weights name or a graspapp train run")
+        q.add_argument("--view", choices=["full", "single"], default="single",
+                       help="single: 20 views x 25 grasps (paper's single-view protocol); full: 3 clouds x 100")
+        q.add_argument("--clouds", type=int, default=None, help="clouds per object (default by view)")
+        q.add_argument("--grasps", type=int, default=None, help="grasps per cloud (default by view)")
+        q.add_argument("--objects", type=int, default=None, help="evaluate this many test objects (seeded draw)")
+        q.add_argument("--seed", type=int, default=0)
+        q.add_argument("--out", type=Path, default=None, help="folder for summary.json")
+        if name != "task":
+            q.add_argument("--generators", default=DEFAULT_SPECS, help="comma list of name[:sampler]")
+        if name == "success":
+            q.add_argument("--workers", type=int, default=2)
+            q.add_argument("--no-rank", action="store_true", help="skip the classifier's top-1/top-10 figures")
+        if name == "emd":
+            q.add_argument("--resamples", type=int, default=5)
+        q.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from graspapp.evaluation import EvalSettings, box_plot, emd_eval, success_eval, task_eval
+
+    single = args.view == "single"
+    st = EvalSettings(view=args.view, clouds=args.clouds or (20 if single else 3),
+                      grasps=args.grasps or (25 if single else 100), weights=args.weights,
+                      rank=not getattr(args, "no_rank", False), seed=args.seed)
+    out = args.out or Path("out") / time.strftime(f"eval-{args.eval}-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+
+    def progress(k, n, row):
+        print(f"[eval {k}/{n}] {row['object']}", file=sys.stderr, flush=True)
+
+    specs = args.generators.split(",") if args.eval != "task" else []
+    if args.eval == "success":
+        summary = success_eval(args.data, specs, st, args.objects, args.workers, progress)
+        box_plot(summary, out / "success_boxplot.png")
+        print(f"{summary['objects']} objects ({summary['filtered_out']} filtered out: dataset success < 25 %), "
+              f"{st.clouds} {st.view} clouds x {st.grasps} grasps")
+        print(f"{'generator':22s} {'median':>7s} {'IQR':>13s} {'mean':>6s} {'top-1':>6s} {'top-10':>7s} {'gen ms':>7s}")
+        for spec, g in summary["generators"].items():
+            t1 = f"{g['top1']:.3f}" if g["top1"] is not None else "-"
+            t10 = f"{g['top10']:.3f}" if g["top10"] is not None else "-"
+            print(f"{spec:22s} {g['median']:7.3f} {g['q25']:6.3f}-{g['q75']:.3f} {g['mean']:6.3f} {t1:>6s} {t10:>7s} "
+                  f"{g['generate_s_median'] * 1000:7.1f}")
+    elif args.eval == "emd":
+        summary = emd_eval(args.data, specs, st, args.objects, args.resamples, progress)
+        print(f"SE(3) EMD to dataset successes, {summary['objects']} objects, {args.resamples} resamples (lower is better)")
+        for spec, g in summary["generators"].items():
+            print(f"{spec:22s} median {g['median']:.4f}  mean {g['mean']:.4f}" if g else f"{spec:22s} -")
+    else:
+        summary = task_eval(args.data, st, args.objects, progress)
+        print(f"task precision over {summary['objects']} objects: {summary['precision']:.3f} "
+              + " ".join(f"{t} {v:.3f}" for t, v in summary["per_task"].items()))
+    (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
+    print(f"summary: {out / 'summary.json'}")
+    return 0

@@ -1,0 +1,283 @@
+"""Measure grasp generators the way the paper does: physics success on held-out objects,
+SE(3) EMD to the dataset's grasps, task precision, and the classifier's ranking gain.
+
+Objects are the test split of a data engine dataset (``splits.json``); the paper's filter
+drops objects whose dataset grasps fail more than 75 % (the count is reported). Clouds are
+in the object frame: ``full`` = the mesh surface (1024 points) under a random rotation
+(the "augmented clouds"), ``single`` = a rendered view from a random camera 0.3-1.0 m away
+with sensor noise. Generated grasps are mapped back to the mesh frame and tested with the
+data engine's floating-gripper test (``graspapp.sim.grasp_test``), so every generator is
+scored by the same physics as the training labels.
+
+A generator spec is ``name[:sampler]``: ``graspldm:ddim``, ``graspldm:ddpm``,
+``graspldm:dpmsolver++``, ``graspvae``, ``antipodal``.
+
+Example::
+
+    report = success_eval(Path("data/default"), ["graspldm:ddim", "graspvae"], objects=20)
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing as mp
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from scipy.optimize import linear_sum_assignment
+from scipy.spatial.transform import Rotation
+
+from graspapp.data.acronym import read_acronym
+from graspapp.errors import InputError
+from graspapp.types import PointCloud
+
+MIN_DATASET_SUCCESS = 0.25  # the paper's filter: drop objects whose dataset grasps fail > 75 %
+
+
+@dataclass(frozen=True)
+class EvalSettings:
+    view: str = "full"           # full | single
+    clouds: int = 3              # clouds per object (paper: 3 full / 20 single-view)
+    grasps: int = 100            # grasps per cloud (paper: 100 full / 25 single-view)
+    weights: str = "graspldm_single"
+    rank: bool = True            # also score with the classifier: top-1 / top-10 success
+    seed: int = 0
+
+
+def test_objects(data: Path, limit: int | None, seed: int) -> tuple[list[Path], int]:
+    """Held-out h5 files passing the paper's filter (and how many were filtered out)."""
+    try:
+        files = json.loads((data / "splits.json").read_text())["test"]
+    except (OSError, KeyError, json.JSONDecodeError):
+        raise InputError(f"'{data}' has no test split (splits.json); run graspapp data generate first") from None
+    kept, dropped = [], 0
+    for f in files:
+        rec = read_acronym(data / f)
+        if rec.success.mean() < MIN_DATASET_SUCCESS:
+            dropped += 1
+        else:
+            kept.append(data / f)
+    if limit is not None and limit < len(kept):
+        rng = np.random.default_rng(seed)
+        kept = [kept[i] for i in sorted(rng.choice(len(kept), limit, replace=False))]
+    return kept, dropped
+
+
+def _mesh(rec) -> trimesh.Trimesh:
+    mesh = trimesh.load(rec.mesh_path, force="mesh")
+    mesh.apply_scale(rec.scale)
+    return mesh
+
+
+def eval_clouds(mesh: trimesh.Trimesh, view: str, n: int, rng: np.random.Generator, num_points: int = 1024,
+                rotation: str = "sphere"):
+    """[(cloud in a rotated object frame "eval", R such that p_eval = R p_mesh)]; the rotation
+    is uniform on SO(3), or about +z only with ``rotation="z"``."""
+    import open3d as o3d
+
+    from graspapp.data.render import render_views
+    out = []
+    for _ in range(n):
+        R = (Rotation.random(random_state=rng.integers(2**31)) if rotation == "sphere"
+             else Rotation.from_euler("z", rng.uniform(0, 2 * np.pi))).as_matrix()
+        if view == "full":
+            pts, face = trimesh.sample.sample_surface(mesh, num_points, seed=int(rng.integers(2**31)))
+            normals = mesh.face_normals[face]
+        else:
+            pts = np.zeros((0, 3))
+            while len(pts) < 64:  # a view that sees the object
+                T, pts = render_views(mesh, 1, rng)[0]
+            pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+            pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=0.01, max_nn=30))
+            pc.orient_normals_towards_camera_location(T[:3, 3])
+            normals = np.asarray(pc.normals)
+        out.append((PointCloud(pts @ R.T, "eval", normals @ R.T), R))
+    return out
+
+
+def _to_mesh_frame(poses: np.ndarray, R: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = R.T
+    return T @ poses
+
+
+_CACHE: dict = {}
+
+
+def _generator(spec: str, weights: str):
+    if spec not in _CACHE:
+        from graspapp.generators import make_generator
+        from graspapp.robots import load_gripper
+        name, _, sampler = spec.partition(":")
+        opts = {"weights": weights} if name in ("graspldm", "graspvae") else {}
+        if sampler:
+            opts["sampler"] = sampler
+        _CACHE[spec] = make_generator(name, gripper=load_gripper("franka_hand"), **opts)
+    return _CACHE[spec]
+
+
+def _object_success(args) -> dict:
+    """Every generator on one object: success per cloud, and classifier top-k."""
+    import torch
+
+    from graspapp.robots import load_gripper
+    from graspapp.sim.grasp_test import GraspObject, GraspTester
+    torch.set_num_threads(1)
+    h5, specs, st = args
+    rec = read_acronym(h5)
+    mesh = _mesh(rec)
+    gripper = load_gripper("franka_hand")
+    rng = np.random.default_rng([st.seed, abs(hash(Path(h5).stem)) % 2**31])
+    clouds = eval_clouds(mesh, st.view, st.clouds, rng)
+    ranker = None
+    if st.rank:
+        from graspapp.ranking import make_ranker
+        ranker = make_ranker("classifier", gripper=gripper, weights=st.weights)
+    row = {"object": Path(h5).stem, "generators": {}}
+    obj = GraspObject.from_mesh(rec.mesh_path, rec.scale, rec.mass, rec.com)
+    with GraspTester(gripper, obj) as tester:
+        for spec in specs:
+            gen = _generator(spec, st.weights)
+            succ, top1, top10, times = [], [], [], []
+            for k, (cloud, R) in enumerate(clouds):
+                t0 = time.perf_counter()
+                gs = gen.generate(cloud, st.grasps, seed=st.seed * 1000 + k)
+                times.append(time.perf_counter() - t0)
+                ok = np.array([tester.test(T).success for T in _to_mesh_frame(gs.poses, R)], bool)
+                succ.append(float(ok.mean()) if len(ok) else 0.0)
+                if ranker is not None and len(ok):
+                    order = np.argsort(-ranker.score(cloud, gs).scores, kind="stable")
+                    top1.append(float(ok[order[0]]))
+                    top10.append(float(ok[order[:10]].mean()))
+            row["generators"][spec] = {"success": float(np.mean(succ)), "per_cloud": succ,
+                                       "top1": float(np.mean(top1)) if top1 else None,
+                                       "top10": float(np.mean(top10)) if top10 else None,
+                                       "generate_s": float(np.median(times))}
+    return row
+
+
+def success_eval(data: Path, specs: list[str], settings: EvalSettings = EvalSettings(), objects: int | None = None,
+                 workers: int = 2, progress=None) -> dict:
+    files, dropped = test_objects(data, objects, settings.seed)
+    if not files:
+        raise InputError(f"no test objects in '{data}' pass the filter (dataset success >= {MIN_DATASET_SUCCESS})")
+    for spec in specs:  # fail early, in this process, on a bad spec or missing weights
+        _generator(spec, settings.weights)
+    jobs = [(str(f), specs, settings) for f in files]
+    rows = []
+    if workers > 1:
+        with mp.get_context("spawn").Pool(workers) as pool:
+            for row in pool.imap(_object_success, jobs):
+                rows.append(row)
+                progress and progress(len(rows), len(jobs), row)
+    else:
+        for job in jobs:
+            rows.append(_object_success(job))
+            progress and progress(len(rows), len(jobs), rows[-1])
+    summary = {"settings": settings.__dict__, "data": str(data), "objects": len(rows), "filtered_out": dropped,
+               "generators": {}, "per_object": rows}
+    for spec in specs:
+        s = np.array([r["generators"][spec]["success"] for r in rows])
+        g = {"median": float(np.median(s)), "q25": float(np.percentile(s, 25)), "q75": float(np.percentile(s, 75)),
+             "mean": float(s.mean()), "generate_s_median": float(np.median([r["generators"][spec]["generate_s"] for r in rows]))}
+        for key in ("top1", "top10"):
+            vals = [r["generators"][spec][key] for r in rows if r["generators"][spec][key] is not None]
+            g[key] = float(np.mean(vals)) if vals else None
+        summary["generators"][spec] = g
+    return summary
+
+
+def box_plot(summary: dict, png: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    specs = list(summary["generators"])
+    data = [[r["generators"][s]["success"] for r in summary["per_object"]] for s in specs]
+    fig, ax = plt.subplots(figsize=(1.6 * len(specs) + 2, 4))
+    ax.boxplot(data)
+    ax.set_xticks(range(1, len(specs) + 1), specs, rotation=20)
+    ax.set_ylabel("grasp success per object")
+    ax.set_title(f"{summary['objects']} held-out objects, {summary['settings']['view']} clouds")
+    fig.tight_layout()
+    fig.savefig(png, dpi=90)
+    plt.close(fig)
+
+
+# ---------------------------------------------------------------------------------------------
+# SE(3) EMD and task precision (no physics)
+
+
+def se3_emd(A: np.ndarray, B: np.ndarray) -> float:
+    """Earth mover's distance between equal-size grasp sets (N, 4, 4): optimal one-to-one
+    assignment with cost ||t_a - t_b|| + (1 - cos dtheta), dtheta the relative rotation angle."""
+    dt = np.linalg.norm(A[:, None, :3, 3] - B[None, :, :3, 3], axis=-1)
+    tr = np.einsum("aij,bij->ab", A[:, :3, :3], B[:, :3, :3])       # trace(Ra^T Rb)
+    cos = np.clip((tr - 1) / 2, -1, 1)
+    cost = dt + (1 - cos)
+    r, c = linear_sum_assignment(cost)
+    return float(cost[r, c].mean())
+
+
+def emd_eval(data: Path, specs: list[str], settings: EvalSettings, objects: int | None = None,
+             resamples: int = 5, progress=None) -> dict:
+    files, dropped = test_objects(data, objects, settings.seed)
+    rows = []
+    for i, h5 in enumerate(files):
+        rec = read_acronym(h5)
+        mesh = _mesh(rec)
+        pos = rec.transforms[rec.success]
+        rng = np.random.default_rng([settings.seed, i])
+        row = {"object": h5.stem, "generators": {}}
+        for spec in specs:
+            vals = []
+            for k in range(resamples):
+                (cloud, R), = eval_clouds(mesh, settings.view, 1, rng)
+                gs = _generator(spec, settings.weights).generate(cloud, settings.grasps, seed=settings.seed * 1000 + k)
+                n = min(len(gs), len(pos))
+                if n == 0:
+                    continue
+                ref = pos[rng.choice(len(pos), n, replace=False)]
+                vals.append(se3_emd(_to_mesh_frame(gs.poses[:n], R), ref))
+            row["generators"][spec] = float(np.mean(vals)) if vals else None
+        rows.append(row)
+        progress and progress(i + 1, len(files), row)
+    summary = {"settings": settings.__dict__, "objects": len(rows), "filtered_out": dropped, "resamples": resamples,
+               "generators": {}, "per_object": rows}
+    for spec in specs:
+        v = [r["generators"][spec] for r in rows if r["generators"][spec] is not None]
+        summary["generators"][spec] = {"median": float(np.median(v)), "mean": float(np.mean(v))} if v else None
+    return summary
+
+
+def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, progress=None) -> dict:
+    """Precision of region-conditioned sampling: the share of grasps generated for a region
+    whose gripper root lands in that region of the upright object (clouds rotated about +z
+    only, so "top" keeps its meaning)."""
+    from graspapp.data.sampling import region_labels
+    from graspapp.generators import make_generator
+    from graspapp.generators.learned import TASKS
+    from graspapp.robots import load_gripper
+    files, dropped = test_objects(data, objects, settings.seed)
+    gens = {t: make_generator("graspldm", gripper=load_gripper("franka_hand"), weights=settings.weights, task=t)
+            for t in TASKS}
+    rows = []
+    for i, h5 in enumerate(files):
+        rec = read_acronym(h5)
+        mesh = _mesh(rec)
+        rng = np.random.default_rng([settings.seed, i])
+        row = {"object": h5.stem}
+        for t, gen in gens.items():
+            hits = []
+            for k, (cloud, R) in enumerate(eval_clouds(mesh, settings.view, settings.clouds, rng, rotation="z")):
+                gs = gen.generate(cloud, settings.grasps, seed=settings.seed * 1000 + k)
+                hits.append(float((region_labels(_to_mesh_frame(gs.poses, R), mesh) == TASKS.index(t)).mean()))
+            row[t] = float(np.mean(hits))
+        rows.append(row)
+        progress and progress(i + 1, len(files), row)
+    per_task = {t: float(np.mean([r[t] for r in rows])) for t in TASKS}
+    return {"settings": settings.__dict__, "objects": len(rows), "filtered_out": dropped, "per_task": per_task,
+            "precision": float(np.mean(list(per_task.values()))), "per_object": rows}

@@ -1,0 +1,169 @@
+"""The learned backends: ``graspldm`` (latent diffusion), ``graspvae`` (same weights, latents
+drawn from the VAE prior N(0, I), no diffusion) and the ``classifier`` ranker.
+
+Weights are a run folder of ``graspapp train`` (``vae.*``, ``ddm.*``, optional ``task.*``
+and ``classifier.*``) or the name of one shipped in ``graspapp/weights/`` (see
+``list_weights()``); checkpoints are safetensors, so loading runs no pickled code.
+
+Sampling: the cloud is subsampled to ``num_points`` (seeded), expressed about its centroid and
+scaled by 0.05 m, encoded once, and every grasp decodes from its own latent; grasps come back
+in the cloud's frame for the Franka hand (ACRONYM convention), with the decoder's width.
+
+Samplers (``sampler`` option, all on the same denoiser): ``ddpm`` (1000 steps), ``ddim``
+(100 steps, graspapp's own loop: equal to diffusers' DDIM and ~6x cheaper per step here),
+``dpmsolver++`` and ``unipc`` (10 steps, diffusers). ``task`` = top / body / bottom uses the
+task-conditioned denoiser.
+
+Example::
+
+    gen = make_generator("graspldm", gripper=g, sampler="dpmsolver++")
+    ranked = make_ranker("classifier", gripper=g).score(cloud, gen.generate(cloud, 100, seed=0))
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors.torch import load_file
+
+from graspapp.errors import InputError
+from graspapp.generators.base import GraspGenerator, register_generator
+from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, decode_grasps
+from graspapp.geometry.gripper import change_gripper
+from graspapp.ranking.rankers import GraspRanker, register_ranker
+from graspapp.robots import GripperSpec, load_gripper
+from graspapp.types import GraspSet, Observation, PointCloud
+
+WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
+DEFAULT_WEIGHTS = "graspldm_single"
+TASKS = ("top", "body", "bottom")
+SAMPLERS = ("ddpm", "ddim", "dpmsolver++", "unipc")
+MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are for
+
+
+def list_weights() -> list[str]:
+    return sorted(p.name for p in WEIGHTS_DIR.iterdir() if (p / "vae.json").exists()) if WEIGHTS_DIR.is_dir() else []
+
+
+def resolve_weights(weights: str | Path) -> Path:
+    path = Path(weights).expanduser()
+    if (path / "vae.json").exists() or (path / "classifier.json").exists():
+        return path
+    if (WEIGHTS_DIR / str(weights)).is_dir():
+        return WEIGHTS_DIR / str(weights)
+    raise InputError(f"no weights '{weights}': give a `graspapp train` run folder or one of "
+                     f"{list_weights() or '(none shipped in this install)'}")
+
+
+@lru_cache(maxsize=8)
+def load_models(run: Path, part: str):
+    """(module, card) for ``part`` in vae / ddm / task / classifier of a run folder (cached)."""
+    from graspapp.models.classifier import GraspClassifier, gripper_points
+    from graspapp.models.graspldm import GraspVAE, LatentDenoiser
+    from graspapp.training.stages import NUM_TASKS, model_config_from
+
+    card_path = run / f"{part}.json"
+    if not card_path.exists():
+        raise InputError(f"'{run}' has no trained {part} ({card_path.name} missing); run `graspapp train {part} --out {run}`")
+    card = json.loads(card_path.read_text())
+    if part == "classifier":
+        c = card["classifier"]
+        model = GraspClassifier(gripper_points(load_gripper(c["gripper"])), crop=c["crop"])
+    elif part == "vae":
+        model = GraspVAE(model_config_from(card))
+    else:
+        model = LatentDenoiser(model_config_from(card), num_tasks=NUM_TASKS if part == "task" else 0)
+    model.load_state_dict(load_file(run / f"{part}.safetensors"))
+    return model.eval(), card
+
+
+def _subsample(cloud: PointCloud, n: int, seed: int) -> np.ndarray:
+    if len(cloud) < 32:
+        raise InputError(f"the cloud has {len(cloud)} points; the learned models need at least 32")
+    if not np.isfinite(cloud.points).all():
+        raise InputError("the cloud has NaN or infinite points; mask them out before generation")
+    rng = np.random.default_rng(seed)
+    return cloud.points[rng.choice(len(cloud), n, replace=len(cloud) < n)]
+
+
+class LatentGraspGenerator(GraspGenerator):
+    """GraspLDM (``diffusion=True``) or GraspVAE (``diffusion=False``) on one set of weights."""
+
+    def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim",
+                 steps: int | None = None, task: str | None = None, num_points: int = 1024, threads: int = 1,
+                 diffusion: bool = True):
+        if sampler not in SAMPLERS:
+            raise InputError(f"unknown sampler '{sampler}'; choose one of {', '.join(SAMPLERS)}")
+        if task is not None and task not in TASKS:
+            raise InputError(f"unknown task '{task}'; choose one of {', '.join(TASKS)}")
+        self.gripper, self.run = gripper, resolve_weights(weights)
+        self.sampler, self.steps, self.task, self.num_points = sampler, steps, task, num_points
+        self.diffusion, self.name = diffusion, "graspldm" if diffusion else "graspvae"
+        torch.set_num_threads(threads)  # 1: 2 threads stalled 20-40x under load on 2 cores
+        self.vae, self.card = load_models(self.run, "vae")
+        self.denoiser = load_models(self.run, "task" if task else "ddm")[0] if diffusion else None
+
+    def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
+                 observation: Observation | None = None) -> GraspSet:
+        from graspapp.models.graspldm import ddim_sample, sample_latents
+
+        pts = _subsample(cloud, self.num_points, seed)
+        centroid = pts.mean(axis=0)
+        g = torch.Generator().manual_seed(seed)
+        with torch.no_grad():
+            shape = self.vae.encode_shape(torch.as_tensor((pts - centroid) / TRANSLATION_SCALE, dtype=torch.float32)[None])
+            shape = shape.expand(num_grasps, -1)
+            task = (torch.full((num_grasps,), TASKS.index(self.task)) if self.task else None)
+            if not self.diffusion:
+                z = torch.randn((num_grasps, self.vae.cfg.latent_dim), generator=g)
+            elif self.sampler == "ddim":
+                z = ddim_sample(self.denoiser, shape, self.steps or 100, generator=g, task=task)
+            else:
+                z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task)
+            v, width = self.vae.decode(z, shape)
+        poses = decode_grasps(v.double().numpy(), centroid)
+        src = load_gripper(MODEL_GRIPPER)
+        widths = np.clip(width.double().numpy(), 0.0, src.max_width)
+        return GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
+
+
+class ClassifierRanker(GraspRanker):
+    """Success probabilities from the GraspClassifier (grasps converted to its gripper)."""
+
+    name = "classifier"
+
+    def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, num_points: int = 1024,
+                 batch: int = 256, seed: int = 0):
+        self.gripper, self.run = gripper, resolve_weights(weights)
+        self.model, card = load_models(self.run, "classifier")
+        self.model_gripper = load_gripper(card["classifier"]["gripper"])
+        self.num_points, self.batch, self.seed = num_points, batch, seed
+
+    def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
+        if cloud.frame != grasps.frame:
+            raise InputError(f"cloud frame '{cloud.frame}' and grasp frame '{grasps.frame}' differ")
+        if len(grasps) == 0:
+            return grasps
+        poses = grasps.poses
+        if grasps.gripper != self.model_gripper.name:
+            poses = change_gripper(poses, load_gripper(grasps.gripper), self.model_gripper)
+        pts = _subsample(cloud, self.num_points, self.seed)
+        c = pts.mean(axis=0)
+        rel = poses.copy()
+        rel[:, :3, 3] -= c
+        x = torch.as_tensor(pts - c, dtype=torch.float32)[None]
+        probs = []
+        with torch.no_grad():
+            for k in range(0, len(rel), self.batch):
+                T = torch.as_tensor(rel[k:k + self.batch], dtype=torch.float32)[None]
+                probs.append(torch.sigmoid(self.model(x, T))[0].double().numpy())
+        return grasps.with_scores(np.concatenate(probs))
+
+
+register_generator("graspldm")(lambda gripper, **o: LatentGraspGenerator(gripper, diffusion=True, **o))
+register_generator("graspvae")(lambda gripper, **o: LatentGraspGenerator(gripper, diffusion=False, **o))
+register_ranker("classifier")(lambda gripper, **o: ClassifierRanker(gripper, **o))
