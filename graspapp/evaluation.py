@@ -46,14 +46,15 @@ class EvalSettings:
     weights: str = "graspldm_single"
     rank: bool = True            # also score with the classifier: top-1 / top-10 success
     seed: int = 0
+    split: str = "test"
 
 
-def test_objects(data: Path, limit: int | None, seed: int) -> tuple[list[Path], int]:
+def test_objects(data: Path, limit: int | None, seed: int, split: str = "test") -> tuple[list[Path], int]:
     """Held-out h5 files passing the paper's filter (and how many were filtered out)."""
     try:
-        files = json.loads((data / "splits.json").read_text())["test"]
+        files = json.loads((data / "splits.json").read_text())[split]
     except (OSError, KeyError, json.JSONDecodeError):
-        raise InputError(f"'{data}' has no test split (splits.json); run graspapp data generate first") from None
+        raise InputError(f"'{data}' has no '{split}' split (splits.json); run graspapp data generate first") from None
     kept, dropped = [], 0
     for f in files:
         rec = read_acronym(data / f)
@@ -162,7 +163,7 @@ def _object_success(args) -> dict:
 
 def success_eval(data: Path, specs: list[str], settings: EvalSettings = EvalSettings(), objects: int | None = None,
                  workers: int = 2, progress=None) -> dict:
-    files, dropped = test_objects(data, objects, settings.seed)
+    files, dropped = test_objects(data, objects, settings.seed, settings.split)
     if not files:
         raise InputError(f"no test objects in '{data}' pass the filter (dataset success >= {MIN_DATASET_SUCCESS})")
     for spec in specs:  # fail early, in this process, on a bad spec or missing weights
@@ -224,7 +225,7 @@ def se3_emd(A: np.ndarray, B: np.ndarray) -> float:
 
 def emd_eval(data: Path, specs: list[str], settings: EvalSettings, objects: int | None = None,
              resamples: int = 5, progress=None) -> dict:
-    files, dropped = test_objects(data, objects, settings.seed)
+    files, dropped = test_objects(data, objects, settings.seed, settings.split)
     rows = []
     for i, h5 in enumerate(files):
         rec = read_acronym(h5)
@@ -261,7 +262,7 @@ def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, pr
     from graspapp.generators import make_generator
     from graspapp.generators.learned import TASKS
     from graspapp.robots import load_gripper
-    files, dropped = test_objects(data, objects, settings.seed)
+    files, dropped = test_objects(data, objects, settings.seed, settings.split)
     gens = {t: make_generator("graspldm", gripper=load_gripper("franka_hand"), weights=settings.weights, task=t)
             for t in TASKS}
     rows = []

@@ -59,6 +59,18 @@ def test_labels_are_deterministic_and_resume_loses_nothing(tmp_path):
     assert h5_path(tmp_path / "b", "cube", 0).exists()
 
 
+def test_a_local_ray_run_gives_the_same_labels(tmp_path):
+    pytest.importorskip("ray")
+    preset = DataPreset(families=("cube",), objects_per_family=2, candidates_per_object=20)
+    serial = generate(preset, tmp_path / "serial", workers=1)
+    on_ray = generate(preset, tmp_path / "ray", workers=2, ray_address="local")
+    assert [o["file"] for o in serial["objects"]] == [o["file"] for o in on_ray["objects"]]
+    for o in serial["objects"]:
+        a, b = read_acronym(tmp_path / "serial" / o["file"]), read_acronym(tmp_path / "ray" / o["file"])
+        assert np.array_equal(a.transforms, b.transforms)
+        assert np.array_equal(a.qualities["object_in_gripper"], b.qualities["object_in_gripper"])
+
+
 def test_unknown_family_is_refused():
     with pytest.raises(ConfigError, match="unknown object families"):
         DataPreset(families=("box", "spaceship"))
@@ -87,3 +99,28 @@ def test_pybullet_random_urdfs_join_the_dataset(tmp_path):
                  tmp_path)
     cats = {o["category"]: o for o in m["objects"]}
     assert set(cats) == {"cube", "random_urdf"} and cats["random_urdf"]["source"] == "pybullet_data random_urdfs"
+
+
+def test_user_meshes_join_the_dataset_with_units_and_checks(tmp_path):
+    import trimesh
+
+    from graspapp.errors import InputError
+    folder = tmp_path / "mine" / "boxes"
+    folder.mkdir(parents=True)
+    trimesh.creation.box((50.0, 40.0, 80.0)).export(folder / "box_mm.stl")        # millimetres
+    preset = DataPreset(families=("cube",), objects_per_family=1, candidates_per_object=20,
+                        meshes=(str(tmp_path / "mine"),), mesh_units="mm")
+    m = generate(preset, tmp_path / "ds", workers=1)
+    user = [o for o in m["objects"] if o["source"] == "user mesh"]
+    assert len(user) == 1 and user[0]["category"] == "boxes" and user[0]["grasps"] == 20
+    rec = read_acronym(tmp_path / "ds" / user[0]["file"])
+    assert abs(rec.mass - 150.0 * 0.05 * 0.04 * 0.08) < 1e-6 and rec.success.any()
+    with pytest.raises(InputError, match="mesh_units"):                         # read as metres: 80 m
+        generate(DataPreset(families=("cube",), objects_per_family=1, meshes=(str(folder),)), tmp_path / "x")
+    tube = trimesh.creation.cylinder(0.03, 0.1, sections=32)
+    tube.update_faces(np.abs(tube.face_normals[:, 2]) < 0.5)                    # open at both ends
+    tube.remove_unreferenced_vertices()
+    tube.export(tmp_path / "tube.obj")
+    with pytest.raises(InputError, match="not watertight"):
+        generate(DataPreset(families=("cube",), objects_per_family=1, meshes=(str(tmp_path / "tube.obj"),)), tmp_path / "y")
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()   # refused before any work

@@ -79,7 +79,7 @@ def test_vae_forward_and_safetensors_round_trip(tmp_path):
 
     from graspapp.models.graspldm import GraspLDMConfig, GraspVAE
     torch.manual_seed(0)
-    cfg = GraspLDMConfig(shape_dim=16, latent_dim=4, vae_channels=(8, 16), pvcnn_channels=(8, 8),
+    cfg = GraspLDMConfig(shape_dim=16, latent_dim=4, vae="resnet1d", vae_channels=(8, 16), pvcnn_channels=(8, 8),
                          pvcnn_resolutions=(8, 4))
     vae = GraspVAE(cfg).eval()
     pts, g = torch.randn(2, 256, 3), torch.randn(2, 6)

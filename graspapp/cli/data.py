@@ -1,6 +1,6 @@
 """``graspapp data``: generate physics-labelled ACRONYM-format grasp data, and summarise it.
 
-    graspapp data generate [--preset configs/data_default.toml] --out DIR [--workers 2] [--set key=value]
+    graspapp data generate [--preset configs/data_default.toml] --out DIR [--workers 2] [--ray auto] [--set key=value]
     graspapp data render DIR [--views 10]
     graspapp data stats DIR
     graspapp data validate ACRONYM_GRASPS_DIR [--files 10] [--per-file 100]
@@ -26,7 +26,10 @@ def add_parser(sub) -> None:
     g = dsub.add_parser("generate", help="physics-labelled grasps for procedural objects (resumable)")
     g.add_argument("--preset", type=Path, default=DEFAULT_PRESET, help="dataset preset TOML")
     g.add_argument("--out", type=Path, required=True, help="dataset folder (rerun to resume)")
-    g.add_argument("--workers", type=int, default=2, help="processes (one per core)")
+    g.add_argument("--workers", type=int, default=2, help="processes (one per core; with --ray, across the cluster)")
+    g.add_argument("--ray", metavar="ADDRESS", default=None,
+                   help="run the workers on a Ray cluster ('auto': the running cluster, 'local': start one here); "
+                        "needs the [ray] extra and an --out folder every node mounts")
     g.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="override a preset value, e.g. --set objects_per_family=2")
     g.set_defaults(func=run_generate)
@@ -62,7 +65,7 @@ def run_generate(args) -> int:
         print(f"[data] {done}/{total} candidates labelled, {rate:.1f}/s, {time.time() - t0:.0f} s elapsed, "
               f"ETA {eta:.0f} s", file=sys.stderr, flush=True)
 
-    m = generate(preset, args.out, workers=args.workers, progress=progress)
+    m = generate(preset, args.out, workers=args.workers, progress=progress, ray_address=args.ray)
     _print_stats(m["objects"], m["splits"])
     return 0
 

@@ -34,6 +34,7 @@ def add_parser(sub) -> None:
         q.add_argument("--grasps", type=int, default=None, help="grasps per cloud (default by view)")
         q.add_argument("--objects", type=int, default=None, help="evaluate this many test objects (seeded draw)")
         q.add_argument("--seed", type=int, default=0)
+        q.add_argument("--split", default="test", help="dataset split to evaluate")
         q.add_argument("--out", type=Path, default=None, help="folder for summary.json")
         if name != "task":
             q.add_argument("--generators", default=DEFAULT_SPECS, help="comma list of name[:sampler]")
@@ -51,7 +52,7 @@ def run(args) -> int:
     single = args.view == "single"
     st = EvalSettings(view=args.view, clouds=args.clouds or (20 if single else 3),
                       grasps=args.grasps or (25 if single else 100), weights=args.weights,
-                      rank=not getattr(args, "no_rank", False), seed=args.seed)
+                      rank=not getattr(args, "no_rank", False), seed=args.seed, split=args.split)
     out = args.out or Path("out") / time.strftime(f"eval-{args.eval}-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
 

@@ -37,26 +37,38 @@ from graspapp.models.resnet1d import FiLMResMLP, FiLMResNet1D
 class GraspLDMConfig:
     shape_dim: int = 192            # 3 x 64, the paper's full-cloud shape latent
     latent_dim: int = 4             # grasp latent (4 full cloud, 16 single view)
-    vae_channels: tuple[int, ...] = (32, 64, 128)   # the authors': 32-64-128-256 at length 16
-    vae_length: int = 8
+    vae: str = "mlp"                                # grasp encoder/decoder: "mlp" (FiLMResMLP) or "resnet1d"
+    vae_width: int = 256                            # mlp
+    vae_blocks: int = 3                             # mlp
+    vae_channels: tuple[int, ...] = (32, 64, 128, 256)  # resnet1d (the authors')
+    vae_length: int = 16                            # resnet1d
     denoiser: str = "mlp"                           # "mlp" (FiLMResMLP) or "resnet1d" (the authors')
     denoiser_width: int = 192
     denoiser_blocks: int = 3
     denoiser_channels: tuple[int, ...] = (32, 64, 128, 256)  # resnet1d only
     pvcnn_channels: tuple[int, ...] = (32, 64)      # the authors': 48, 96
-    pvcnn_resolutions: tuple[int, ...] = (16, 8)
+    pvcnn_resolutions: tuple[int, ...] = (12, 6)    # the authors': 24, 12 (over +-5 cm; ours span the cloud)
+    pvcnn_hidden: int = 256
     timesteps: int = 1000
     beta_start: float = 5e-5
     beta_end: float = 1e-3
+
+
+def _film_net(cfg: GraspLDMConfig, in_dim: int, out_dim: int) -> nn.Module:
+    if cfg.vae == "mlp":
+        return FiLMResMLP(in_dim, out_dim, cfg.shape_dim, cfg.vae_width, cfg.vae_blocks)
+    if cfg.vae == "resnet1d":
+        return FiLMResNet1D(in_dim, out_dim, cfg.shape_dim, cfg.vae_channels, cfg.vae_length)
+    raise ConfigError(f"model.vae must be 'mlp' or 'resnet1d', got '{cfg.vae}'")
 
 
 class GraspVAE(nn.Module):
     def __init__(self, cfg: GraspLDMConfig = GraspLDMConfig()):
         super().__init__()
         self.cfg = cfg
-        self.shape_encoder = PVCNNEncoder(cfg.shape_dim, cfg.pvcnn_channels, cfg.pvcnn_resolutions)
-        self.encoder = FiLMResNet1D(6, 2 * cfg.latent_dim, cfg.shape_dim, cfg.vae_channels, cfg.vae_length)
-        self.decoder = FiLMResNet1D(cfg.latent_dim, 6 + 1, cfg.shape_dim, cfg.vae_channels, cfg.vae_length)
+        self.shape_encoder = PVCNNEncoder(cfg.shape_dim, cfg.pvcnn_channels, cfg.pvcnn_resolutions, cfg.pvcnn_hidden)
+        self.encoder = _film_net(cfg, 6, 2 * cfg.latent_dim)
+        self.decoder = _film_net(cfg, cfg.latent_dim, 6 + 1)
 
     def encode_shape(self, points: torch.Tensor) -> torch.Tensor:
         """(B, N, 3) normalised points -> (B, shape_dim)."""

@@ -240,7 +240,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         objects = json.loads(manifest.read_text())
         meta["dataset"] = {"objects": len(objects), "grasps": sum(o.get("grasps", 0) for o in objects)}
     common = dict(steps=sc.steps, lr=sc.lr, grad_clip=sc.grad_clip, ema=sc.ema, log_every=sc.log_every,
-                  save_every=sc.save_every, device=device)
+                  save_every=sc.save_every, device=device, seed=cfg.seed)
 
     if stage == "vae":
         ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed)

@@ -8,7 +8,7 @@ and whose ``model`` attribute is what gets saved. ``fit`` trains it for ``steps`
   weights are what ``RUN/<stage>.safetensors`` holds and what every loader reads;
 - ``RUN/<stage>_state.pt`` (raw weights, EMA, optimiser, step; loaded with
   ``weights_only=True``) every ``save_every`` steps: an interrupted run resumes there, and
-  the per-step seeds make the resumed run draw the same batches;
+  the per-step seeds make the resumed run draw the same batches and noise;
 - ``RUN/<stage>_metrics.csv`` and ``RUN/<stage>_loss.png``; ``RUN/<stage>.json`` holds the
   resolved config, the step count, wall time and the data it saw (the model card's facts);
 - under ``torchrun`` (``WORLD_SIZE`` > 1) the objective is wrapped in DDP (NCCL on GPUs,
@@ -58,7 +58,8 @@ def lr_at(step: int, steps: int, lr: float) -> float:
 
 
 def fit(objective: nn.Module, batch_fn, run: Path, stage: str, *, steps: int, lr: float, grad_clip: float,
-        ema: float, meta: dict, log_every: int = 25, save_every: int = 250, device=torch.device("cpu")) -> dict:
+        ema: float, meta: dict, log_every: int = 25, save_every: int = 250, device=torch.device("cpu"),
+        seed: int = 0) -> dict:
     """Train ``objective`` (resuming from ``run``); returns the final metrics row."""
     rank, world = distributed()
     run.mkdir(parents=True, exist_ok=True)
@@ -102,6 +103,7 @@ def fit(objective: nn.Module, batch_fn, run: Path, stage: str, *, steps: int, lr
     for step in range(start, steps):
         for g in opt.param_groups:
             g["lr"] = lr_at(step, steps, lr)
+        torch.manual_seed(seed * 1_000_003 + rank * 7919 + step)  # noise draws: a resumed run repeats them
         batch = {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch_fn(step, rank).items()}
         loss, metrics = step_obj(batch, step)
         if not torch.isfinite(loss):

@@ -1,0 +1,147 @@
+"""Training plumbing on a tiny dataset: every stage runs, resumes to identical weights,
+saves safetensors that the generators and ranker load; evaluation commands run end to end."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import load_file
+
+from graspapp.config import from_dict
+from graspapp.data.generate import DataPreset, generate
+from graspapp.data.render import render_dataset
+from graspapp.training.stages import TrainConfig, synthetic_negatives, train_stage
+
+TINY = {"num_points": 128, "threads": 1, "cache_clouds": 2, "classifier_crop": 32,
+        "model": {"shape_dim": 16, "latent_dim": 4, "vae_width": 16, "vae_blocks": 1, "pvcnn_hidden": 32,
+                  "pvcnn_channels": [8, 8], "pvcnn_resolutions": [8, 4], "denoiser_width": 32,
+                  "denoiser_blocks": 1},
+        "vae": {"steps": 6, "batch": 2, "grasps_per_object": 8, "log_every": 2, "save_every": 3},
+        "ddm": {"steps": 4, "batch": 16, "grasps_per_object": 8, "log_every": 2},
+        "task": {"steps": 4, "batch": 16, "grasps_per_object": 8, "log_every": 2},
+        "classifier": {"steps": 4, "batch": 2, "grasps_per_object": 8, "log_every": 2}}
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    out = tmp_path_factory.mktemp("tds")
+    generate(DataPreset(families=("cube", "cylinder"), objects_per_family=3, candidates_per_object=30,
+                        test_fraction=0.4), out)
+    render_dataset(out, views=2)
+    return out
+
+
+def _cfg(data, **over):
+    d = json.loads(json.dumps(TINY))
+    d.update(data=str(data), **over)
+    return from_dict(TrainConfig, d)
+
+
+@pytest.fixture(scope="module")
+def run(dataset, tmp_path_factory):
+    run = tmp_path_factory.mktemp("run")
+    cfg = _cfg(dataset)
+    for stage in ("vae", "ddm", "task", "classifier"):
+        train_stage(cfg, stage, run)
+    return run
+
+
+def test_every_stage_writes_weights_card_metrics(run):
+    for stage in ("vae", "ddm", "task", "classifier"):
+        card = json.loads((run / f"{stage}.json").read_text())
+        assert card["steps_done"] == card["steps"] and card["config"]["seed"] == 0
+        assert (run / f"{stage}_loss.png").stat().st_size > 0
+        rows = (run / f"{stage}_metrics.csv").read_text().strip().splitlines()
+        assert rows[0].startswith("step,loss") and len(rows) >= 3
+        assert all(torch.isfinite(t).all() for t in load_file(run / f"{stage}.safetensors").values())
+
+
+def test_interrupted_vae_resumes_to_the_same_weights(dataset, run, tmp_path):
+    cfg = _cfg(dataset)
+    short = from_dict(TrainConfig, {**json.loads(json.dumps(TINY)), "data": str(dataset),
+                                    "vae": {**TINY["vae"], "steps": 6, "save_every": 3}})
+    # stop after the step-3 checkpoint: train 3 steps with the full schedule's length, then resume
+    import graspapp.training.trainer as trainer
+    real_fit = trainer.fit
+
+    def stop_at_3(objective, batch_fn, run_dir, stage, **kw):
+        def bf(step, rank):
+            if step == 3:
+                raise KeyboardInterrupt
+            return batch_fn(step, rank)
+        return real_fit(objective, bf, run_dir, stage, **kw)
+
+    import graspapp.training.stages as stages
+    stages.fit = stop_at_3
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            train_stage(short, "vae", tmp_path)
+    finally:
+        stages.fit = real_fit
+    assert json.loads((tmp_path / "vae.json").read_text())["steps_done"] == 3
+    train_stage(cfg, "vae", tmp_path)
+    a, b = load_file(tmp_path / "vae.safetensors"), load_file(run / "vae.safetensors")
+    assert all(torch.allclose(a[k], b[k], atol=1e-6) for k in a)
+
+
+def test_generators_and_ranker_load_the_run(run):
+    from graspapp.generators import make_generator
+    from graspapp.ranking import make_ranker
+    from graspapp.robots import load_gripper
+    from graspapp.types import PointCloud
+    g = load_gripper("franka_hand")
+    cloud = PointCloud(np.random.default_rng(0).normal(0, 0.03, (500, 3)) + [0.4, 0.0, 0.1], "world")
+    for name, opts in [("graspldm", {"sampler": "ddim", "steps": 10}), ("graspldm", {"sampler": "dpmsolver++"}),
+                       ("graspldm", {"task": "top", "steps": 10}), ("graspvae", {})]:
+        gs = make_generator(name, g, weights=str(run), **opts).generate(cloud, 20, seed=3)
+        again = make_generator(name, g, weights=str(run), **opts).generate(cloud, 20, seed=3)
+        assert len(gs) == 20 and gs.frame == "world" and gs.gripper == "franka_hand"
+        assert np.allclose(gs.poses, again.poses)                     # seeded
+        assert (gs.widths >= 0).all() and (gs.widths <= g.max_width).all()
+    scored = make_ranker("classifier", g, weights=str(run)).score(cloud, gs)
+    assert ((scored.scores >= 0) & (scored.scores <= 1)).all()
+
+
+def test_missing_weights_and_bad_options_are_one_line_errors(run):
+    from graspapp.errors import InputError
+    from graspapp.generators import make_generator
+    from graspapp.robots import load_gripper
+    g = load_gripper("franka_hand")
+    with pytest.raises(InputError, match="no weights"):
+        make_generator("graspldm", g, weights="/nonexistent")
+    with pytest.raises(InputError, match="unknown sampler"):
+        make_generator("graspldm", g, weights=str(run), sampler="euler")
+
+
+def test_single_view_without_renders_is_refused(tmp_path):
+    from graspapp.errors import InputError
+    (tmp_path / "splits.json").write_text('{"train": [], "test": []}')
+    with pytest.raises(InputError, match="graspapp data render"):
+        train_stage(_cfg(tmp_path, view="single"), "vae", tmp_path / "run")
+
+
+def test_synthetic_negatives_move_only_successes():
+    rng = np.random.default_rng(0)
+    poses = np.tile(np.eye(4), (200, 1, 1))
+    label = (np.arange(200) % 2).astype(np.float32)
+    p2, y2 = synthetic_negatives(poses, label, 0.5, rng)
+    moved = np.abs(p2 - poses).max(axis=(1, 2)) > 1e-9
+    assert not moved[label == 0].any() and (y2[moved] == 0).all() and 30 < moved.sum() < 70
+    shift = np.linalg.norm(p2[moved, :3, 3], axis=1)
+    assert (shift >= 0.03 - 1e-9).all() and (shift <= 0.11 + 1e-9).all()
+
+
+def test_eval_commands_write_summaries(dataset, run, tmp_path):
+    from graspapp.evaluation import EvalSettings, emd_eval, se3_emd, success_eval, task_eval
+    st = EvalSettings(view="full", clouds=1, grasps=6, weights=str(run), split="train")
+    s = success_eval(dataset, ["graspldm:ddim", "antipodal"], st, workers=1)
+    assert s["objects"] + s["filtered_out"] >= 1
+    for g in s["generators"].values():
+        assert 0 <= g["median"] <= 1 and (g["top1"] is None or 0 <= g["top1"] <= 1)
+    e = emd_eval(dataset, ["graspvae"], st, resamples=1)
+    assert e["generators"]["graspvae"] is None or e["generators"]["graspvae"]["median"] >= 0
+    t = task_eval(dataset, st)
+    assert 0 <= t["precision"] <= 1
+    T = np.tile(np.eye(4), (5, 1, 1))
+    assert se3_emd(T, T) == 0.0
