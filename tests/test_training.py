@@ -145,3 +145,19 @@ def test_eval_commands_write_summaries(dataset, run, tmp_path):
     assert 0 <= t["precision"] <= 1
     T = np.tile(np.eye(4), (5, 1, 1))
     assert se3_emd(T, T) == 0.0
+
+
+def test_ddp_trains_on_two_cpu_processes(dataset, tmp_path):
+    import subprocess
+    import sys
+    overrides = []
+    for k, v in {"data": str(dataset), "num_points": 128, "threads": 1, "vae.steps": 2, "vae.log_every": 1,
+                 "vae.batch": 2, "vae.grasps_per_object": 8, "model.vae_width": 16, "model.vae_blocks": 1,
+                 "model.pvcnn_channels": "[8,8]", "model.pvcnn_hidden": 32}.items():
+        overrides += ["--set", f"{k}={v}"]
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "-m", "graspapp.cli.main",
+           "train", "vae", "--out", str(tmp_path), *overrides]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=240)
+    assert r.returncode == 0, r.stderr[-2000:]
+    card = json.loads((tmp_path / "vae.json").read_text())
+    assert card["world_size"] == 2 and card["steps_done"] == 2 and "[vae 2/2]" in r.stderr

@@ -14,6 +14,7 @@ Multi-GPU: ``torchrun --nproc_per_node N -m graspapp.cli.main train vae --out RU
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from graspapp.config import apply_overrides, from_dict, read_toml
@@ -51,5 +52,6 @@ def run(args) -> int:
     cfg = from_dict(TrainConfig, data, str(path or "config"))
     for stage in STAGES if args.stage == "all" else [args.stage]:
         last = train_stage(cfg, stage, args.out)
-        print(f"{stage}: {last}")
+        if int(os.environ.get("RANK", "0")) == 0:
+            print(f"{stage}: {last}")
     return 0

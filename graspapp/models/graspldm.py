@@ -1,9 +1,12 @@
 """GraspVAE and the latent diffusion model of GraspLDM (Barad et al. 2024), torch only.
 
-- ``GraspVAE``: a PVCNN shape encoder gives the shape latent; a FiLM-ResNet1D grasp encoder
-  maps (grasp vector, shape latent) to a Gaussian over the grasp latent; a FiLM-ResNet1D
-  decoder maps (grasp latent, shape latent) to the grasp vector and the gripper width (users
-  ask for it; the paper has none). Trained on successful grasps only: the authors' VAE also
+- ``GraspVAE``: a PVCNN shape encoder gives the shape latent; a FiLM grasp encoder maps
+  (grasp vector, width, shape latent) to a Gaussian over the grasp latent; a FiLM decoder
+  maps (grasp latent, shape latent) back to the grasp vector and the width (users ask for
+  it; the paper has none). The width goes through the latent like the pose, because a global
+  shape code cannot tell a grasp's local thickness (measured: a decoder-only width head
+  stayed at the dataset mean, 1.9 cm mean error). Unknown widths (real ACRONYM files, older
+  data) enter as the mean width and are left out of the loss. Trained on successful grasps only: the authors' VAE also
   saw and predicted a success flag, which a generator that should only propose successes
   does not need (the classifier scores grasps).
 - ``LatentDenoiser``: epsilon prediction on grasp latents, conditioned on diffusion time
@@ -54,6 +57,9 @@ class GraspLDMConfig:
     beta_end: float = 1e-3
 
 
+WIDTH_MEAN, WIDTH_SCALE = 0.04, 0.02  # m: the width's normalisation in the grasp latent
+
+
 def _film_net(cfg: GraspLDMConfig, in_dim: int, out_dim: int) -> nn.Module:
     if cfg.vae == "mlp":
         return FiLMResMLP(in_dim, out_dim, cfg.shape_dim, cfg.vae_width, cfg.vae_blocks)
@@ -67,22 +73,25 @@ class GraspVAE(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.shape_encoder = PVCNNEncoder(cfg.shape_dim, cfg.pvcnn_channels, cfg.pvcnn_resolutions, cfg.pvcnn_hidden)
-        self.encoder = _film_net(cfg, 6, 2 * cfg.latent_dim)
+        self.encoder = _film_net(cfg, 6 + 1, 2 * cfg.latent_dim)
         self.decoder = _film_net(cfg, cfg.latent_dim, 6 + 1)
 
     def encode_shape(self, points: torch.Tensor) -> torch.Tensor:
         """(B, N, 3) normalised points -> (B, shape_dim)."""
         return self.shape_encoder(points)
 
-    def encode(self, grasps: torch.Tensor, shape: torch.Tensor):
-        """grasps (B, 6), shape (B, D) -> (mu, logvar), each (B, latent_dim)."""
-        mu, logvar = self.encoder(grasps, shape).chunk(2, dim=1)
+    def encode(self, grasps: torch.Tensor, shape: torch.Tensor, widths: torch.Tensor | None = None):
+        """grasps (B, 6), shape (B, D), widths (B,) metres (NaN / None: unknown) -> (mu, logvar),
+        each (B, latent_dim)."""
+        w = torch.zeros(len(grasps), device=grasps.device) if widths is None else \
+            torch.nan_to_num((widths - WIDTH_MEAN) / WIDTH_SCALE, nan=0.0)
+        mu, logvar = self.encoder(torch.cat([grasps, w[:, None]], dim=1), shape).chunk(2, dim=1)
         return mu, logvar.clamp(-12.0, 8.0)
 
     def decode(self, z: torch.Tensor, shape: torch.Tensor):
         """-> grasp vector (B, 6), width (B,) in metres (>= 0)."""
         out = self.decoder(z, shape)
-        return out[:, :6], nn.functional.softplus(out[:, 6]) * 0.04
+        return out[:, :6], (WIDTH_MEAN + WIDTH_SCALE * out[:, 6]).clamp_min(0.0)
 
 
 class FourierTime(nn.Module):

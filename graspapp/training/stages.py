@@ -1,8 +1,9 @@
 """The four training stages of graspapp's GraspLDM, on the data engine's output.
 
 - ``vae``: PVCNN shape encoder + FiLM grasp VAE on successful grasps: MSE on the normalised
-  [t, mrp] (weights 1, 1, summed over the six numbers), L1 on the closed width (where the
-  data has it), KL weighted 1e-7 -> 0.1 linearly over the first half of training, then held.
+  [t, mrp] (weights 1, 1, summed over the six numbers) plus the width's (in 0.02 m units,
+  where the data has it), KL weighted ``kl_start`` -> ``kl_end`` linearly over the first
+  ``kl_anneal`` of training, then held.
 - ``ddm``: the latent denoiser, VAE frozen, on *sampled* latents z = mu + sigma * eps of the
   VAE's encoder. The frozen encoder's outputs are cached once per run
   (``cache_clouds`` augmented clouds per object, ``RUN/<stage>_cache.safetensors``), so a
@@ -38,11 +39,13 @@ from graspapp.config import to_dict
 from graspapp.errors import ConfigError, InputError
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
 from graspapp.models.classifier import GraspClassifier, gripper_points
-from graspapp.models.graspldm import GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
+from graspapp.models.graspldm import WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
 from graspapp.training.datasets import GraspDataset
 from graspapp.training.trainer import fit, pick_device
 
 STAGES = ("vae", "ddm", "task", "classifier")
+DIFFUSION_FIELDS = ("timesteps", "beta_start", "beta_end", "denoiser", "denoiser_width", "denoiser_blocks",
+                    "denoiser_channels")
 NUM_TASKS = 3  # top, body, bottom (graspapp.data.sampling.REGIONS)
 
 
@@ -99,17 +102,19 @@ class VAEObjective(nn.Module):
         B, G, _ = batch["grasps"].shape
         shape = vae.encode_shape(batch["points"]).repeat_interleave(G, dim=0)
         g = batch["grasps"].reshape(B * G, 6)
-        mu, logvar = vae.encode(g, shape)
+        w_true = batch["widths"].reshape(-1)
+        mu, logvar = vae.encode(g, shape, w_true)
         z = mu + (0.5 * logvar).exp() * torch.randn_like(mu)
         rec, width = vae.decode(z, shape)
         recon = ((rec - g) ** 2).sum(1).mean()
         kl = (-0.5 * (1 + logvar - mu ** 2 - logvar.exp()).sum(1)).mean()
-        w_true = batch["widths"].reshape(-1)
         known = torch.isfinite(w_true)
-        width_l1 = (width[known] - w_true[known]).abs().mean() / 0.01 if known.any() else rec.new_zeros(())
+        # squared error in the latent's width units (0.02 m), like the pose's six numbers
+        width_se = (((width[known] - w_true[known]) / WIDTH_SCALE) ** 2).mean() if known.any() else rec.new_zeros(())
         kw = self.kl_weight(step)
-        loss = recon + kw * kl + self.cfg.width_weight * width_l1
-        return loss, {"recon": recon.item(), "kl": kl.item(), "width_cm": width_l1.item(), "kl_weight": kw}
+        loss = recon + kw * kl + self.cfg.width_weight * width_se
+        width_cm = (width[known] - w_true[known]).abs().mean().item() * 100 if known.any() else float("nan")
+        return loss, {"recon": recon.item(), "kl": kl.item(), "width_err_cm": width_cm, "kl_weight": kw}
 
 
 class DDMObjective(nn.Module):
@@ -182,7 +187,8 @@ def build_latent_cache(vae: GraspVAE, ds: GraspDataset, clouds: int, grasps: int
             ds.rng = np.random.default_rng([seed, 7, i, k])
             it = ds[i]
             shape = vae.encode_shape(torch.from_numpy(it["points"])[None].to(device))
-            mu, logvar = vae.encode(torch.from_numpy(it["grasps"]).to(device), shape.expand(grasps, -1))
+            mu, logvar = vae.encode(torch.from_numpy(it["grasps"]).to(device), shape.expand(grasps, -1),
+                                    torch.from_numpy(it["widths"]).to(device))
             out["shape"].append(shape[0].cpu())
             out["mu"].append(mu.cpu())
             out["logvar"].append(logvar.cpu())
@@ -250,8 +256,11 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     if stage in ("ddm", "task"):
         vae, vae_card = load_vae(run, device)
-        meta["model"] = vae_card["model"]  # the denoiser must match the VAE it samples for
-        mcfg = model_config_from(vae_card)
+        # the VAE's fields from its card (the denoiser must match the VAE it samples for),
+        # the diffusion and denoiser fields from this config
+        own = {k: v for k, v in to_dict(cfg.model).items() if k in DIFFUSION_FIELDS}
+        mcfg = model_config_from({"model": {**vae_card["model"], **own}})
+        meta["model"] = to_dict(mcfg)
         cache_path = run / f"{stage}_cache.safetensors"
         if cache_path.exists():
             cache = load_file(cache_path)
