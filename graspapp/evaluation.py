@@ -19,9 +19,7 @@ Example::
 
 from __future__ import annotations
 
-import json
 import multiprocessing as mp
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,21 +45,21 @@ class EvalSettings:
     rank: bool = True            # also score with the classifier: top-1 / top-10 success
     seed: int = 0
     split: str = "test"
+    splits: str = ""             # a splits JSON (default DATA/splits.json)
 
 
-def test_objects(data: Path, limit: int | None, seed: int, split: str = "test") -> tuple[list[Path], int]:
+def test_objects(data: Path, limit: int | None, seed: int, split: str = "test",
+                 splits: Path | None = None) -> tuple[list[Path], int]:
     """Held-out h5 files passing the paper's filter (and how many were filtered out)."""
-    try:
-        files = json.loads((data / "splits.json").read_text())[split]
-    except (OSError, KeyError, json.JSONDecodeError):
-        raise InputError(f"'{data}' has no '{split}' split (splits.json); run graspapp data generate first") from None
+    from graspapp.training.datasets import split_files
+    files = split_files(data, split, splits)
     kept, dropped = [], 0
     for f in files:
-        rec = read_acronym(data / f)
+        rec = read_acronym(f)
         if rec.success.mean() < MIN_DATASET_SUCCESS:
             dropped += 1
         else:
-            kept.append(data / f)
+            kept.append(f)
     if limit is not None and limit < len(kept):
         rng = np.random.default_rng(seed)
         kept = [kept[i] for i in sorted(rng.choice(len(kept), limit, replace=False))]
@@ -163,7 +161,7 @@ def _object_success(args) -> dict:
 
 def success_eval(data: Path, specs: list[str], settings: EvalSettings = EvalSettings(), objects: int | None = None,
                  workers: int = 2, progress=None) -> dict:
-    files, dropped = test_objects(data, objects, settings.seed, settings.split)
+    files, dropped = test_objects(data, objects, settings.seed, settings.split, Path(settings.splits) if settings.splits else None)
     if not files:
         raise InputError(f"no test objects in '{data}' pass the filter (dataset success >= {MIN_DATASET_SUCCESS})")
     for spec in specs:  # fail early, in this process, on a bad spec or missing weights
@@ -225,7 +223,7 @@ def se3_emd(A: np.ndarray, B: np.ndarray) -> float:
 
 def emd_eval(data: Path, specs: list[str], settings: EvalSettings, objects: int | None = None,
              resamples: int = 5, progress=None) -> dict:
-    files, dropped = test_objects(data, objects, settings.seed, settings.split)
+    files, dropped = test_objects(data, objects, settings.seed, settings.split, Path(settings.splits) if settings.splits else None)
     rows = []
     for i, h5 in enumerate(files):
         rec = read_acronym(h5)
@@ -262,7 +260,7 @@ def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, pr
     from graspapp.generators import make_generator
     from graspapp.generators.learned import TASKS
     from graspapp.robots import load_gripper
-    files, dropped = test_objects(data, objects, settings.seed, settings.split)
+    files, dropped = test_objects(data, objects, settings.seed, settings.split, Path(settings.splits) if settings.splits else None)
     gens = {t: make_generator("graspldm", gripper=load_gripper("franka_hand"), weights=settings.weights, task=t)
             for t in TASKS}
     rows = []

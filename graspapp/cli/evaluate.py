@@ -35,6 +35,7 @@ def add_parser(sub) -> None:
         q.add_argument("--objects", type=int, default=None, help="evaluate this many test objects (seeded draw)")
         q.add_argument("--seed", type=int, default=0)
         q.add_argument("--split", default="test", help="dataset split to evaluate")
+        q.add_argument("--splits", default="", help="a splits JSON (default DATA/splits.json), e.g. ACRONYM's")
         q.add_argument("--out", type=Path, default=None, help="folder for summary.json")
         if name != "task":
             q.add_argument("--generators", default=DEFAULT_SPECS, help="comma list of name[:sampler]")
@@ -52,7 +53,7 @@ def run(args) -> int:
     single = args.view == "single"
     st = EvalSettings(view=args.view, clouds=args.clouds or (20 if single else 3),
                       grasps=args.grasps or (25 if single else 100), weights=args.weights,
-                      rank=not getattr(args, "no_rank", False), seed=args.seed, split=args.split)
+                      rank=not getattr(args, "no_rank", False), seed=args.seed, split=args.split, splits=args.splits)
     out = args.out or Path("out") / time.strftime(f"eval-{args.eval}-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
 

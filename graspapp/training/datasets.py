@@ -55,6 +55,23 @@ def augment(points: np.ndarray, poses: np.ndarray, rng: np.random.Generator, jit
     return pts, T
 
 
+def split_files(folder: Path, split: str, splits: Path | None = None) -> list[Path]:
+    """The h5 files of ``split`` in ``splits`` (default ``folder/splits.json``); entries are
+    relative to ``folder`` or to ``folder/grasps`` (as in ACRONYM's own split files)."""
+    splits = Path(splits) if splits else folder / "splits.json"
+    try:
+        names = json.loads(splits.read_text())[split]
+    except (OSError, KeyError, json.JSONDecodeError) as e:
+        raise InputError(f"no split '{split}' in '{splits}' ({e}); run graspapp data generate or give a splits file") from None
+    out = []
+    for n in names:
+        path = next((p for p in (folder / n, folder / "grasps" / n) if p.exists()), None)
+        if path is None:
+            raise InputError(f"split '{split}' of '{splits}' names '{n}', which is not in '{folder}' or its grasps/")
+        out.append(path)
+    return out
+
+
 def _draw(idx: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
     if len(idx) == 0 or n <= 0:
         return np.zeros(0, int)
@@ -70,25 +87,22 @@ class GraspDataset:
 
     def __init__(self, folder: Path, split: str = "train", view: str = "full", num_points: int = 1024,
                  grasps_per_item: int = 100, positives_only: bool = True, augment: bool = True, seed: int = 0,
-                 positive_fraction: float | None = None, rotation: str = "sphere"):
+                 positive_fraction: float | None = None, rotation: str = "sphere", splits: Path | None = None):
         if view not in ("full", "single"):
             raise InputError(f"view must be 'full' or 'single', got '{view}'")
         if rotation not in ("sphere", "z"):
             raise InputError(f"rotation must be 'sphere' or 'z', got '{rotation}'")
         self.rotation = rotation
         self.folder, self.view = Path(folder), view
-        try:
-            files = json.loads((self.folder / "splits.json").read_text())[split]
-        except (OSError, KeyError, json.JSONDecodeError) as e:
-            raise InputError(f"'{folder}' has no split '{split}' in splits.json ({e}); run graspapp data generate") from None
-        self.records = [read_acronym(self.folder / f) for f in files]
+        files = split_files(self.folder, split, splits)
+        self.records = [read_acronym(f) for f in files]
         self.meshes = []
         for rec in self.records:
             mesh = trimesh.load(rec.mesh_path, force="mesh")
             mesh.apply_scale(rec.scale)
             self.meshes.append(mesh)
         if view == "single":
-            self.views = [np.load(self.folder / "views" / f"{Path(f).stem}.npz") for f in files]
+            self.views = [np.load(self.folder / "views" / f"{f.stem}.npz") for f in files]
         self.num_points, self.grasps_per_item = num_points, grasps_per_item
         self.positives_only, self.augment = positives_only, augment
         self.positive_fraction = positive_fraction

@@ -64,6 +64,7 @@ class StageConfig:
 @dataclass
 class TrainConfig:
     data: str = "~/.cache/graspapp/datasets/default-v0"
+    splits: str = ""                # a splits JSON (default DATA/splits.json), e.g. ACRONYM's splits/mug.json
     view: str = "single"            # "single": rendered partial views (graspapp data render); "full": mesh surface
     num_points: int = 1024
     seed: int = 0
@@ -234,6 +235,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
     if cfg.view not in ("single", "full"):
         raise ConfigError(f"view must be 'single' or 'full', got '{cfg.view}'")
     data = Path(cfg.data).expanduser()
+    splits = Path(cfg.splits).expanduser() if cfg.splits else None
     if cfg.view == "single" and not (data / "views").is_dir():
         raise InputError(f"'{data}' has no views/; run `graspapp data render {data}` first or set view = \"full\"")
     torch.set_num_threads(cfg.threads)
@@ -249,7 +251,8 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
                   save_every=sc.save_every, device=device, seed=cfg.seed)
 
     if stage == "vae":
-        ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed)
+        ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
+                          splits=splits)
         meta["train_objects"] = len(ds)
         objective = VAEObjective(GraspVAE(cfg.model), cfg, sc.steps)
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
@@ -266,7 +269,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
             cache = load_file(cache_path)
         else:
             ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                              rotation="z" if stage == "task" else "sphere")
+                              rotation="z" if stage == "task" else "sphere", splits=splits)
             cache = build_latent_cache(vae, ds, cfg.cache_clouds, sc.grasps_per_object, cfg.seed, device)
             save_file(cache, cache_path)
         if stage == "task" and (cache["task"] < 0).any():
@@ -278,7 +281,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     from graspapp.robots import load_gripper
     ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                      positive_fraction=0.5)
+                      positive_fraction=0.5, splits=splits)
     meta["train_objects"] = len(ds)
     meta["classifier"] = {"crop": cfg.classifier_crop, "gripper": "franka_hand"}
     clf = GraspClassifier(gripper_points(load_gripper("franka_hand")), crop=cfg.classifier_crop)
