@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import time
+import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -130,7 +131,7 @@ def _object_success(args) -> dict:
     rec = read_acronym(h5)
     mesh = _mesh(rec)
     gripper = load_gripper("franka_hand")
-    rng = np.random.default_rng([st.seed, abs(hash(Path(h5).stem)) % 2**31])
+    rng = np.random.default_rng([st.seed, zlib.crc32(Path(h5).stem.encode())])  # stable across processes
     clouds = eval_clouds(mesh, st.view, st.clouds, rng)
     ranker = None
     if st.rank:

@@ -34,15 +34,15 @@ from graspapp.types import GraspSet, Observation, StageResult
 
 @dataclass(frozen=True)
 class GeneratorConfig:
-    name: str = "antipodal"
+    name: str = "graspldm"
     num_grasps: int = 100
     options: dict = field(default_factory=dict)   # backend options (e.g. path, command)
 
 
 @dataclass(frozen=True)
 class RankingConfig:
-    name: str = "analytic"
-    threshold: float = 0.3
+    name: str = "classifier"
+    threshold: float = 0.5
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
     options: dict = field(default_factory=dict)  # ranker-specific (classifier: weights)

@@ -1,8 +1,9 @@
-"""The pick benchmark: 16 objects x 5 random poses per robot with the analytic baseline.
+"""The pick benchmark: 16 objects x 5 random poses per robot, for the shipped default
+(GraspLDM + GraspClassifier) and the analytic baseline (antipodal + analytic).
 
 Objects: the first 11 built-in objects plus the 5 YCB objects of ../shared/objects when
 present, else all 16 built-in objects. Each robot's summary is written to
-``out/sim_benchmark/<robot>/`` for the report. The bar: a clear majority succeed.
+``out/sim_benchmark/<setup>/<robot>/`` for the report. The bar: a clear majority succeed.
 """
 
 import json
@@ -27,12 +28,17 @@ def benchmark_objects() -> list[str]:
     return list_objects()
 
 
+SETUPS = {"graspldm": {}, "antipodal": {"generator": {"name": "antipodal"},
+                                       "ranking": {"name": "analytic", "threshold": 0.3}}}
+
+
+@pytest.mark.parametrize("setup", list(SETUPS))
 @pytest.mark.parametrize("robot", ["fr3", "ur10e"])
-def test_pick_benchmark(robot):
+def test_pick_benchmark(robot, setup):
     objects = expand_objects(benchmark_objects())
     assert len(objects) == 16
-    pipe = Pipeline(from_dict(PipelineConfig, {"robot": robot}))
-    out = OUT / robot
+    pipe = Pipeline(from_dict(PipelineConfig, {"robot": robot, **SETUPS[setup]}))
+    out = OUT / setup / robot
     out.mkdir(parents=True, exist_ok=True)
     records = [run_trial(pipe, obj, seed) for obj in objects for seed in range(5)]
     (out / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))

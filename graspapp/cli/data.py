@@ -44,6 +44,7 @@ def add_parser(sub) -> None:
     r.add_argument("folder", type=Path)
     r.add_argument("--views", type=int, default=10, help="views per object")
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--shard", default="0/1", metavar="K/N", help="render every N-th object from the K-th (run N processes)")
     r.set_defaults(func=run_render)
     s = dsub.add_parser("stats", help="counts, positive rates and regions of a dataset")
     s.add_argument("folder", type=Path)
@@ -128,7 +129,12 @@ def run_render(args) -> int:
 
     if not (args.folder / "grasps").is_dir():
         raise InputError(f"'{args.folder}' has no grasps/ folder; run graspapp data generate first")
-    n = render_dataset(args.folder, args.views, args.seed,
+    try:
+        shard = tuple(int(x) for x in args.shard.split("/"))
+        assert len(shard) == 2 and 0 <= shard[0] < shard[1]
+    except (ValueError, AssertionError):
+        raise InputError(f"--shard must be K/N with 0 <= K < N, got '{args.shard}'") from None
+    n = render_dataset(args.folder, args.views, args.seed, shard=shard,
                        progress=lambda k, total: print(f"[render] {k}/{total} objects", file=sys.stderr, flush=True))
     print(f"{n} objects rendered ({args.views} views each) into {args.folder / 'views'}")
     return 0

@@ -75,14 +75,15 @@ def visible_grasps(T_grasps: np.ndarray, points: np.ndarray, gripper, min_points
     return vis
 
 
-def render_dataset(folder: Path, views: int = 10, seed: int = 0, progress=None) -> int:
-    """Render every object of a dataset (skipping finished ones); returns files written."""
+def render_dataset(folder: Path, views: int = 10, seed: int = 0, progress=None, shard: tuple[int, int] = (0, 1)) -> int:
+    """Render every object of a dataset (skipping finished ones); returns files written.
+    ``shard`` (k, n): only every n-th object from the k-th, so n processes share the work."""
     files = sorted((folder / "grasps").glob("*.h5"))
     (folder / "views").mkdir(exist_ok=True)
     written = 0
     for k, h5 in enumerate(files):
         out = folder / "views" / f"{h5.stem}.npz"
-        if not out.exists():
+        if k % shard[1] == shard[0] and not out.exists():
             rec = read_acronym(h5)
             mesh = trimesh.load(rec.mesh_path, force="mesh")
             mesh.apply_scale(rec.scale)

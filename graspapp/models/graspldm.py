@@ -112,6 +112,10 @@ class LatentDenoiser(nn.Module):
         self.cfg = cfg
         self.time = nn.Sequential(FourierTime(64), nn.Linear(64, cond_dim), nn.SiLU())
         self.shape = nn.Linear(cfg.shape_dim, cond_dim)
+        # per-dimension statistics of the training shape latents (set by the training stage):
+        # shapes differ by ~0.08 per dimension, too little for a freshly initialised projection
+        self.register_buffer("shape_mean", torch.zeros(cfg.shape_dim))
+        self.register_buffer("shape_std", torch.ones(cfg.shape_dim))
         self.task = nn.Embedding(num_tasks, cond_dim) if num_tasks else None
         if cfg.denoiser == "mlp":
             self.net = FiLMResMLP(cfg.latent_dim, cfg.latent_dim, cond_dim, cfg.denoiser_width, cfg.denoiser_blocks)
@@ -123,7 +127,7 @@ class LatentDenoiser(nn.Module):
     def forward(self, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
                 task: torch.Tensor | None = None) -> torch.Tensor:
         """Predicted noise for latents z (B, L) at integer timesteps t (B,)."""
-        cond = self.time(t.float() / self.cfg.timesteps) + self.shape(shape)
+        cond = self.time(t.float() / self.cfg.timesteps) + self.shape((shape - self.shape_mean) / self.shape_std)
         if self.task is not None and task is not None:
             cond = cond + self.task(task)
         return self.net(z, cond)

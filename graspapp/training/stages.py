@@ -76,6 +76,7 @@ class TrainConfig:
     kl_anneal: float = 0.5          # fraction of the VAE steps over which the KL weight rises
     width_weight: float = 1.0
     cache_clouds: int = 16
+    ddm_latents: str = "sample"     # the diffusion stages learn z = mu + sigma * eps ("sample", the paper) or mu ("mean")
     classifier_crop: int = 96
     synthetic_negatives: float = 0.25
     vae: StageConfig = field(default_factory=lambda: StageConfig(steps=3000))
@@ -119,12 +120,14 @@ class VAEObjective(nn.Module):
 
 
 class DDMObjective(nn.Module):
-    def __init__(self, denoiser: LatentDenoiser):
+    def __init__(self, denoiser: LatentDenoiser, latents: str = "sample"):
         super().__init__()
-        self.model = denoiser
+        self.model, self.latents = denoiser, latents
 
     def forward(self, batch: dict, step: int):
-        z = batch["mu"] + (0.5 * batch["logvar"]).exp() * torch.randn_like(batch["mu"])
+        z = batch["mu"]
+        if self.latents == "sample":
+            z = z + (0.5 * batch["logvar"]).exp() * torch.randn_like(z)
         loss = diffusion_loss(self.model, z, batch["shape"], task=batch.get("task"))
         return loss, {}
 
@@ -276,7 +279,11 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
             raise InputError(f"'{data}' lacks grasps/regions labels; the task model needs the data engine's output")
         meta["train_latents"] = int(cache["mu"].shape[0] * cache["mu"].shape[1])
         den = LatentDenoiser(mcfg, num_tasks=NUM_TASKS if stage == "task" else 0)
-        return fit(DDMObjective(den), lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, stage == "task"),
+        den.shape_mean.copy_(cache["shape"].mean(0))
+        den.shape_std.copy_(cache["shape"].std(0).clamp_min(1e-6))
+        if cfg.ddm_latents not in ("sample", "mean"):
+            raise ConfigError(f"ddm_latents must be 'sample' or 'mean', got '{cfg.ddm_latents}'")
+        return fit(DDMObjective(den, cfg.ddm_latents), lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, stage == "task"),
                    run, stage, meta=meta, **common)
 
     from graspapp.robots import load_gripper
