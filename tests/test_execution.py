@@ -116,5 +116,7 @@ def test_collision_stops_the_sequence():
 def test_safety_is_checked_before_any_motion():
     arm = FakeArm(limits(workspace_max=np.array([0.5, 5, 5])))
     with pytest.raises(SafetyError, match="workspace"):
-        execute_pick(FakeHardware(arm, FakeGripper()), plan(), grasp_force=40.0)
-    assert arm.executed == []  # refused before moving
+        arm.execute(plan().to_pregrasp)
+    stages = execute_pick(FakeHardware(arm, FakeGripper()), plan(), grasp_force=40.0)
+    assert stages[-1].status == "safety stop" and "workspace" in stages[-1].detail["error"]
+    assert arm.executed == []  # refused before moving, and the sequence stopped there

@@ -2,7 +2,8 @@
 force, lift, transfer above the bin, open.
 
 Each step is a ``StageResult``; the first failing step ends the sequence with one reason:
-"collision during execution", "slipped during lift" or "dropped during transfer". Whether
+"collision during execution", "safety stop" (the safety limits refused a motion before it
+started), "slipped during lift" or "dropped during transfer". Whether
 the object ended in the bin is for the caller to judge (a simulator knows; a real cell
 asks its own sensor).
 
@@ -16,13 +17,17 @@ from __future__ import annotations
 import time
 
 from graspapp.hardware.base import RobotHardware
+from graspapp.hardware.safety import SafetyError
 from graspapp.motion.pick_planner import PickPlan
 from graspapp.types import JointTrajectory, StageResult
 
 
 def _motion(hw: RobotHardware, name: str, traj: JointTrajectory) -> StageResult:
     t = time.perf_counter()
-    res = hw.arm.execute(traj)
+    try:
+        res = hw.arm.execute(traj)
+    except SafetyError as e:  # refused before moving, e.g. the arm was pushed off the planned start
+        return StageResult(name, "safety stop", time.perf_counter() - t, {"error": str(e)})
     status = "ok" if res.ok else "collision during execution"
     return StageResult(name, status, time.perf_counter() - t,
                        {"motion_seconds": round(res.duration, 3), "result": res.status, "detail": res.detail})

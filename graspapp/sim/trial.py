@@ -31,7 +31,7 @@ from graspapp.types import Observation, StageResult
 from graspapp.viz import draw_grasps, save_rgb
 
 FAILURE_REASONS = ("object unstable on support", "object not visible", "no grasps", "none above threshold", "no IK", "no collision-free plan",
-                   "collision during execution", "slipped during lift", "dropped during transfer", "missed bin")
+                   "collision during execution", "safety stop", "slipped during lift", "dropped during transfer", "missed bin")
 
 
 def _stage_dict(s: StageResult) -> dict:
