@@ -12,6 +12,8 @@ import json
 import shutil
 from pathlib import Path
 
+from safetensors.torch import load_file
+
 from graspapp.errors import InputError
 from graspapp.generators.learned import WEIGHTS_DIR
 
@@ -34,7 +36,6 @@ def export_weights(run: Path, name: str, evals: list[Path]) -> Path:
         card = json.loads((run / f"{p}.json").read_text())
         for suffix in (".safetensors", ".json"):
             shutil.copy2(run / f"{p}{suffix}", dest / f"{p}{suffix}")
-        from safetensors.torch import load_file
         n = sum(t.numel() for t in load_file(run / f"{p}.safetensors").values())
         ds = card.get("dataset", {})
         data = (f"{ds.get('objects', '?')} objects ({card.get('train_objects') or card.get('train_latents')} "
