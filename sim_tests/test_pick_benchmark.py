@@ -30,9 +30,7 @@ def benchmark_objects() -> list[str]:
 
 SETUPS = {"graspldm": {}, "antipodal": {"generator": {"name": "antipodal"},
                                        "ranking": {"name": "analytic", "threshold": 0.3}}}
-# Success floors: the analytic baseline's clear majority (measured 80-84 %); for the shipped
-# GraspLDM a regression floor under its measured 54-56 % (README), not a goal.
-FLOORS = {"antipodal": 0.6, "graspldm": 0.5}
+
 
 
 @pytest.mark.parametrize("setup", list(SETUPS))
@@ -49,5 +47,5 @@ def test_pick_benchmark(robot, setup):
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
     print(robot, json.dumps(summary, indent=1))
     assert summary["trials"] == 80
-    assert summary["success_rate"] >= FLOORS[setup], summary["failures_by_reason"]
+    assert summary["success_rate"] >= 0.6, summary["failures_by_reason"]
     assert summary["median_observation_to_plan_seconds"] < 1.0
