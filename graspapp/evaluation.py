@@ -67,12 +67,6 @@ def test_objects(data: Path, limit: int | None, seed: int, split: str = "test",
     return kept, dropped
 
 
-def _mesh(rec) -> trimesh.Trimesh:
-    mesh = trimesh.load(rec.mesh_path, force="mesh")
-    mesh.apply_scale(rec.scale)
-    return mesh
-
-
 def eval_clouds(mesh: trimesh.Trimesh, view: str, n: int, rng: np.random.Generator, num_points: int = 1024,
                 rotation: str = "sphere"):
     """[(cloud in a rotated object frame "eval", R such that p_eval = R p_mesh)]; the rotation
@@ -129,7 +123,7 @@ def _object_success(args) -> dict:
     torch.set_num_threads(1)
     h5, specs, st = args
     rec = read_acronym(h5)
-    mesh = _mesh(rec)
+    mesh = rec.load_mesh()
     gripper = load_gripper("franka_hand")
     rng = np.random.default_rng([st.seed, zlib.crc32(Path(h5).stem.encode())])  # stable across processes
     clouds = eval_clouds(mesh, st.view, st.clouds, rng)
@@ -228,7 +222,7 @@ def emd_eval(data: Path, specs: list[str], settings: EvalSettings, objects: int 
     rows = []
     for i, h5 in enumerate(files):
         rec = read_acronym(h5)
-        mesh = _mesh(rec)
+        mesh = rec.load_mesh()
         pos = rec.transforms[rec.success]
         rng = np.random.default_rng([settings.seed, i])
         row = {"object": h5.stem, "generators": {}}
@@ -267,7 +261,7 @@ def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, pr
     rows = []
     for i, h5 in enumerate(files):
         rec = read_acronym(h5)
-        mesh = _mesh(rec)
+        mesh = rec.load_mesh()
         rng = np.random.default_rng([settings.seed, i])
         row = {"object": h5.stem}
         for t, gen in gens.items():

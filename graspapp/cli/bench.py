@@ -79,7 +79,6 @@ def run_pipeline(args) -> int:
 
 
 def run_sampling(args) -> int:
-    import torch
 
     from graspapp.generators import make_generator
     from graspapp.robots import load_gripper
@@ -97,7 +96,6 @@ def run_sampling(args) -> int:
         opts = {"weights": args.weights, "threads": args.threads}
         gen = make_generator("graspvae", gripper, **opts) if name == "graspvae" else \
             make_generator("graspldm", gripper, sampler=name, **opts)
-        torch.set_num_threads(args.threads)
         gen.generate(cloud, 10, seed=0)  # warm-up (imports, allocator)
         row = {"sampler": name}
         for n in (100, 1000):

@@ -61,6 +61,14 @@ class AcronymRecord:
         root = self.source.parent.parent if self.source.parent.name == "grasps" else self.source.parent
         return root / self.mesh_file
 
+    def load_mesh(self):
+        """The object's mesh in metres (``object/file`` at ``object/scale``), as a trimesh."""
+        import trimesh
+
+        mesh = trimesh.load(self.mesh_path, force="mesh")
+        mesh.apply_scale(self.scale)
+        return mesh
+
     @property
     def mesh_id(self) -> str:
         """The mesh's identity (file stem), the unit of train/test splits."""

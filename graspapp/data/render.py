@@ -85,8 +85,7 @@ def render_dataset(folder: Path, views: int = 10, seed: int = 0, progress=None, 
         out = folder / "views" / f"{h5.stem}.npz"
         if k % shard[1] == shard[0] and not out.exists():
             rec = read_acronym(h5)
-            mesh = trimesh.load(rec.mesh_path, force="mesh")
-            mesh.apply_scale(rec.scale)
+            mesh = rec.load_mesh()
             gripper = load_gripper(rec.gripper_type if rec.gripper_type != "panda" else "franka_hand")
             rng = np.random.default_rng([seed, k])
             rendered = render_views(mesh, views, rng)

@@ -22,18 +22,17 @@ Example::
 
 from __future__ import annotations
 
-import json
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 import torch
-from safetensors.torch import load_file
 
 from graspapp.errors import InputError
 from graspapp.generators.base import GraspGenerator, register_generator
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, decode_grasps
 from graspapp.geometry.gripper import change_gripper
+from graspapp.models.checkpoint import load_part
 from graspapp.ranking.rankers import GraspRanker, register_ranker
 from graspapp.robots import GripperSpec, load_gripper
 from graspapp.types import GraspSet, Observation, PointCloud
@@ -59,26 +58,7 @@ def resolve_weights(weights: str | Path) -> Path:
                      f"{list_weights() or '(none shipped in this install)'}")
 
 
-@lru_cache(maxsize=8)
-def load_models(run: Path, part: str):
-    """(module, card) for ``part`` in vae / ddm / task / classifier of a run folder (cached)."""
-    from graspapp.models.classifier import GraspClassifier, gripper_points
-    from graspapp.models.graspldm import GraspVAE, LatentDenoiser
-    from graspapp.training.stages import NUM_TASKS, model_config_from
-
-    card_path = run / f"{part}.json"
-    if not card_path.exists():
-        raise InputError(f"'{run}' has no trained {part} ({card_path.name} missing); run `graspapp train {part} --out {run}`")
-    card = json.loads(card_path.read_text())
-    if part == "classifier":
-        c = card["classifier"]
-        model = GraspClassifier(gripper_points(load_gripper(c["gripper"])), crop=c["crop"])
-    elif part == "vae":
-        model = GraspVAE(model_config_from(card))
-    else:
-        model = LatentDenoiser(model_config_from(card), num_tasks=NUM_TASKS if part == "task" else 0)
-    model.load_state_dict(load_file(run / f"{part}.safetensors"))
-    return model.eval(), card
+load_models = lru_cache(maxsize=8)(load_part)  # (module, card) per (run, part), shared by instances
 
 
 def _subsample(cloud: PointCloud, n: int, seed: int) -> np.ndarray:
@@ -105,6 +85,7 @@ class LatentGraspGenerator(GraspGenerator):
         self.diffusion, self.name = diffusion, "graspldm" if diffusion else "graspvae"
         torch.set_num_threads(threads)  # 1: 2 threads stalled 20-40x under load on 2 cores
         self.vae, self.card = load_models(self.run, "vae")
+        self.model_gripper = load_gripper(MODEL_GRIPPER)
         self.denoiser = load_models(self.run, "task" if task else "ddm")[0] if diffusion else None
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
@@ -126,8 +107,7 @@ class LatentGraspGenerator(GraspGenerator):
                 z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task)
             v, width = self.vae.decode(z, shape)
         poses = decode_grasps(v.double().numpy(), centroid)
-        src = load_gripper(MODEL_GRIPPER)
-        widths = np.clip(width.double().numpy(), 0.0, src.max_width)
+        widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)
         return GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
 
 

@@ -26,6 +26,7 @@ Example::
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from dataclasses import dataclass
 
 import torch
@@ -164,6 +165,7 @@ def diffusion_loss(denoiser: LatentDenoiser, z0: torch.Tensor, shape: torch.Tens
     return nn.functional.mse_loss(denoiser(zt, t, shape, task), noise)
 
 
+@lru_cache(maxsize=8)
 def alphas_cumprod(cfg: GraspLDMConfig) -> torch.Tensor:
     betas = torch.linspace(cfg.beta_start, cfg.beta_end, cfg.timesteps, dtype=torch.float64)
     return torch.cumprod(1.0 - betas, dim=0)

@@ -96,11 +96,7 @@ class GraspDataset:
         self.folder, self.view = Path(folder), view
         files = split_files(self.folder, split, splits)
         self.records = [read_acronym(f) for f in files]
-        self.meshes = []
-        for rec in self.records:
-            mesh = trimesh.load(rec.mesh_path, force="mesh")
-            mesh.apply_scale(rec.scale)
-            self.meshes.append(mesh)
+        self.meshes = [rec.load_mesh() for rec in self.records]
         if view == "single":
             self.views = [np.load(self.folder / "views" / f"{f.stem}.npz") for f in files]
         self.num_points, self.grasps_per_item = num_points, grasps_per_item

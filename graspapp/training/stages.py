@@ -23,7 +23,6 @@ Example::
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
 from dataclasses import dataclass, field
@@ -38,6 +37,7 @@ from torch import nn
 from graspapp.config import to_dict
 from graspapp.errors import ConfigError, InputError
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
+from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from
 from graspapp.models.classifier import GraspClassifier, gripper_points
 from graspapp.models.graspldm import WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
 from graspapp.training.datasets import GraspDataset
@@ -46,7 +46,6 @@ from graspapp.training.trainer import fit, pick_device
 STAGES = ("vae", "ddm", "task", "classifier")
 DIFFUSION_FIELDS = ("timesteps", "beta_start", "beta_end", "denoiser", "denoiser_width", "denoiser_blocks",
                     "denoiser_channels")
-NUM_TASKS = 3  # top, body, bottom (graspapp.data.sampling.REGIONS)
 
 
 @dataclass
@@ -217,21 +216,6 @@ def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, with_tas
 # entry point
 
 
-def model_config_from(card: dict) -> GraspLDMConfig:
-    fields = {f.name: f for f in dataclasses.fields(GraspLDMConfig)}
-    return GraspLDMConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in card["model"].items() if k in fields})
-
-
-def load_vae(run: Path, device="cpu") -> tuple[GraspVAE, dict]:
-    card_path = run / "vae.json"
-    if not card_path.exists():
-        raise InputError(f"no trained VAE in '{run}'; run `graspapp train vae --out {run}` first")
-    card = json.loads(card_path.read_text())
-    vae = GraspVAE(model_config_from(card))
-    vae.load_state_dict(load_file(run / "vae.safetensors"))
-    return vae.to(device).eval(), card
-
-
 def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
     if stage not in STAGES:
         raise ConfigError(f"unknown training stage '{stage}'; choose one of {', '.join(STAGES)}")
@@ -261,7 +245,8 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
 
     if stage in ("ddm", "task"):
-        vae, vae_card = load_vae(run, device)
+        vae, vae_card = load_part(run, "vae")
+        vae.to(device)
         # the VAE's fields from its card (the denoiser must match the VAE it samples for),
         # the diffusion and denoiser fields from this config
         own = {k: v for k, v in to_dict(cfg.model).items() if k in DIFFUSION_FIELDS}
