@@ -57,6 +57,37 @@ def test_every_stage_writes_weights_card_metrics(run):
         assert all(torch.isfinite(t).all() for t in load_file(run / f"{stage}.safetensors").values())
 
 
+def test_classifier_learns_from_the_runs_own_labelled_samples(dataset, run, tmp_path):
+    import shutil
+
+    from graspapp.training.datasets import GraspDataset
+    for f in ("vae.json", "vae.safetensors", "ddm.json", "ddm.safetensors"):
+        shutil.copy(run / f, tmp_path / f)
+    train_stage(_cfg(dataset, generated_grasps=3, generated_fraction=0.5), "classifier", tmp_path)
+    card = json.loads((tmp_path / "classifier.json").read_text())
+    files = sorted((tmp_path / "classifier_generated").glob("*.npz"))
+    arrays = [np.load(f) for f in files]
+    assert len(files) == card["train_objects"] and all(a["poses"].shape == (2, 3, 4, 4) for a in arrays)
+    assert set(np.unique(np.concatenate([a["success"].ravel() for a in arrays]))) <= {0.0, 1.0}
+    assert 0 <= card["generated"]["positive_rate"] <= 1 and card["generated"]["grasps"] == 6 * len(files)
+    # half of each item's grasps are the generated ones, labels included
+    ds = GraspDataset(dataset, "train", "single", 128, 8, positive_fraction=0.5, augment=False,
+                      generated={k: np.stack([a[k] for a in arrays]) for k in ("poses", "success")},
+                      generated_fraction=0.5)
+    it = ds[0]
+    gen = arrays[0]["poses"].reshape(-1, 4, 4)
+    first = it["poses"][:4].astype(np.float64)
+    first[:, :3, 3] += it["centroid"]
+    assert all(np.abs(gen - p).max(axis=(1, 2)).min() < 1e-5 for p in first)
+    assert np.isnan(it["widths"][:4]).all() and (it["regions"][:4] == -1).all()
+
+
+def test_generated_grasps_need_the_runs_graspldm(dataset, tmp_path):
+    from graspapp.errors import InputError
+    with pytest.raises(InputError, match="train ddm"):
+        train_stage(_cfg(dataset, generated_grasps=3), "classifier", tmp_path)
+
+
 def test_interrupted_vae_resumes_to_the_same_weights(dataset, run, tmp_path):
     cfg = _cfg(dataset)
     short = from_dict(TrainConfig, {**json.loads(json.dumps(TINY)), "data": str(dataset),

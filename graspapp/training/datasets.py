@@ -6,8 +6,11 @@ the cloud centroid and scaled (see ``graspapp.geometry.grasp_vector``), the same
 ``poses`` (4 x 4, metres, about the centroid), ``widths`` (metres, the closed width from the
 physics test; NaN where unknown), ``success`` (0/1) and ``regions`` (0 top, 1 body, 2 bottom;
 -1 where the file has none). ``positive_fraction`` draws that share from the successes and
-the rest from the failures (for the classifier); otherwise ``positives_only`` decides. Full clouds are sampled from the mesh surface; single-view
-clouds come from ``views/`` (``graspapp data render``) with only the grasps that view sees.
+the rest from the failures (for the classifier); otherwise ``positives_only`` decides.
+``generated`` ({"poses": (objects, views, G, 4, 4) in the mesh frame, "success": (objects,
+views, G)}) replaces ``generated_fraction`` of each item's grasps by a generator's own
+physics-labelled samples on the same view (GraspGen-style on-generator examples).
+Full clouds are sampled from the mesh surface; single-view clouds come from ``views/`` (``graspapp data render``) with only the grasps that view sees.
 
 Augmentation (training only): a rotation about a uniformly random axis on the whole sphere
 (the authors drew the axis from the positive octant only), jitter with sigma 5 mm clipped
@@ -87,7 +90,8 @@ class GraspDataset:
 
     def __init__(self, folder: Path, split: str = "train", view: str = "full", num_points: int = 1024,
                  grasps_per_item: int = 100, positives_only: bool = True, augment: bool = True, seed: int = 0,
-                 positive_fraction: float | None = None, rotation: str = "sphere", splits: Path | None = None):
+                 positive_fraction: float | None = None, rotation: str = "sphere", splits: Path | None = None,
+                 generated: dict | None = None, generated_fraction: float = 0.0):
         if view not in ("full", "single"):
             raise InputError(f"view must be 'full' or 'single', got '{view}'")
         if rotation not in ("sphere", "z"):
@@ -102,6 +106,7 @@ class GraspDataset:
         self.num_points, self.grasps_per_item = num_points, grasps_per_item
         self.positives_only, self.augment = positives_only, augment
         self.positive_fraction = positive_fraction
+        self.generated, self.generated_fraction = generated, generated_fraction
         self.rng = np.random.default_rng(seed)
 
     def __len__(self) -> int:
@@ -110,6 +115,7 @@ class GraspDataset:
     def __getitem__(self, i: int) -> dict:
         rng, rec = self.rng, self.records[i]
         keep = np.ones(len(rec.transforms), bool)
+        k = None
         if self.view == "full":
             points, _ = trimesh.sample.sample_surface(self.meshes[i], self.num_points, seed=int(rng.integers(2**31)))
         else:
@@ -135,16 +141,23 @@ class GraspDataset:
                 idx = np.arange(len(rec.transforms))  # nothing qualifies: fall back to all, flagged by success
             pick = _draw(idx, self.grasps_per_item, rng)
         poses = rec.transforms[pick]
+        success = rec.success[pick].astype(np.float32)
+        regions = rec.extra.get("grasps/regions")
+        regions = (np.asarray(regions)[pick] if regions is not None else np.full(len(pick), -1)).astype(np.int64)
+        widths = (rec.qualities["width"][pick] if "width" in rec.qualities
+                  else np.full(len(pick), np.nan)).astype(np.float32)  # NaN: unknown
+        if self.generated is not None:  # the generator's own labelled samples on this view
+            g_poses, g_success = self.generated["poses"][i], self.generated["success"][i]
+            kk = k if k is not None and k < len(g_poses) else int(rng.integers(len(g_poses)))
+            n = int(round(self.generated_fraction * len(pick)))
+            j = rng.integers(0, g_poses.shape[1], n)
+            poses[:n], success[:n], regions[:n], widths[:n] = g_poses[kk, j], g_success[kk, j], -1, np.nan
         if self.augment:
             points, poses = augment(np.asarray(points, dtype=np.float64), poses, rng, rotation=self.rotation)
         centroid = points.mean(axis=0)
-        regions = rec.extra.get("grasps/regions")
         rel = poses.copy()
         rel[:, :3, 3] -= centroid
-        return {"poses": rel.astype(np.float32),
-                "regions": (np.asarray(regions)[pick] if regions is not None else np.full(len(pick), -1)).astype(np.int64),
+        return {"poses": rel.astype(np.float32), "regions": regions,
                 "points": ((points - centroid) / TRANSLATION_SCALE).astype(np.float32),
-                "grasps": encode_grasps(poses, centroid).astype(np.float32),
-                "widths": (rec.qualities["width"][pick] if "width" in rec.qualities
-                           else np.full(len(pick), np.nan)).astype(np.float32),  # NaN: unknown
-                "success": rec.success[pick].astype(np.float32), "centroid": centroid.astype(np.float32)}
+                "grasps": encode_grasps(poses, centroid).astype(np.float32), "widths": widths,
+                "success": success, "centroid": centroid.astype(np.float32)}

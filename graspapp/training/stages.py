@@ -13,7 +13,11 @@
 - ``classifier``: :class:`graspapp.models.classifier.GraspClassifier` on half successes,
   half physics failures per cloud, of which ``synthetic_negatives`` of the successes are
   turned into synthetic failures (pushed 3-11 cm along or against the approach axis, some
-  also rotated 20-60 degrees), as the authors did.
+  also rotated 20-60 degrees), as the authors did. With ``generated_grasps`` > 0 it also
+  learns from the run's own GraspLDM samples (DDIM-100, on every rendered view or on 4 full
+  clouds per object), each tested once in the physics test and cached per object in
+  ``RUN/classifier_generated/`` (resumable): the grasps it will rank at run time, with
+  their real failure modes (GraspGen's on-generator data).
 
 Example::
 
@@ -30,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import trimesh
 from safetensors.torch import load_file, save_file
 from scipy.spatial.transform import Rotation
 from torch import nn
@@ -40,7 +45,7 @@ from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
 from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from
 from graspapp.models.classifier import GraspClassifier, gripper_points
 from graspapp.models.graspldm import WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
-from graspapp.training.datasets import GraspDataset
+from graspapp.training.datasets import GraspDataset, split_files
 from graspapp.training.trainer import fit, pick_device
 
 STAGES = ("vae", "ddm", "task", "classifier")
@@ -78,6 +83,8 @@ class TrainConfig:
     ddm_latents: str = "sample"     # the diffusion stages learn z = mu + sigma * eps ("sample", the paper) or mu ("mean")
     classifier_crop: int = 96
     synthetic_negatives: float = 0.25
+    generated_grasps: int = 0       # classifier: grasps per view from this run's own GraspLDM, physics-labelled (0: off)
+    generated_fraction: float = 0.25  # classifier: share of each cloud's grasps taken from those
     vae: StageConfig = field(default_factory=lambda: StageConfig(steps=3000))
     ddm: StageConfig = field(default_factory=lambda: StageConfig(steps=6000, batch=512, ema=0.999))
     task: StageConfig = field(default_factory=lambda: StageConfig(steps=4000, batch=512, ema=0.999))
@@ -213,6 +220,63 @@ def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, with_tas
 
 
 # ---------------------------------------------------------------------------------------------
+# the generator's own samples, physics-labelled, for the classifier
+
+
+GENERATED_FULL_CLOUDS = 4
+
+
+def _generated_clouds(ds: GraspDataset, i: int, seed: int) -> list[np.ndarray]:
+    if ds.view == "single":
+        v = ds.views[i]
+        return [v[f"points_{k}"] for k in range(len(v["T_obj_cam"]))]
+    rng = np.random.default_rng([seed, 11, i])
+    return [trimesh.sample.sample_surface(ds.meshes[i], ds.num_points, seed=int(rng.integers(2**31)))[0]
+            for _ in range(GENERATED_FULL_CLOUDS)]
+
+
+def _label_generated(args) -> tuple[np.ndarray, np.ndarray]:
+    """One object: the run's GraspLDM on each cloud, every grasp physics-tested."""
+    from graspapp.data.acronym import read_acronym
+    from graspapp.generators.learned import LatentGraspGenerator
+    from graspapp.robots import load_gripper
+    from graspapp.sim.grasp_test import GraspObject, GraspTester
+    from graspapp.types import PointCloud
+    run, h5, clouds, grasps, seed = args
+    torch.set_num_threads(1)
+    rec = read_acronym(h5)
+    gripper = load_gripper("franka_hand")
+    gen = LatentGraspGenerator(gripper, weights=run)
+    poses, success = [], []
+    with GraspTester(gripper, GraspObject.from_mesh(rec.mesh_path, rec.scale, rec.mass, rec.com)) as tester:
+        for k, pts in enumerate(clouds):
+            gs = gen.generate(PointCloud(np.asarray(pts, dtype=np.float64), "object"), grasps, seed=seed * 1000 + k)
+            poses.append(gs.poses)
+            success.append([tester.test(T).success for T in gs.poses])
+    return np.stack(poses).astype(np.float32), np.array(success, dtype=np.float32)
+
+
+def build_generated(run: Path, ds: GraspDataset, files: list[Path], grasps: int, seed: int, workers: int) -> dict:
+    """{"poses": (objects, clouds, grasps, 4, 4), "success": ...}; one npz per object in
+    ``RUN/classifier_generated/``, so an interrupted run resumes."""
+    import multiprocessing as mp
+    if not (run / "ddm.safetensors").exists():
+        raise InputError(f"generated_grasps needs this run's GraspLDM; train it first (graspapp train ddm --out {run})")
+    folder = run / "classifier_generated"
+    folder.mkdir(exist_ok=True)
+    todo = [i for i in range(len(files)) if not (folder / f"{files[i].stem}.npz").exists()]
+    jobs = [(str(run), str(files[i]), _generated_clouds(ds, i, seed), grasps, seed) for i in todo]
+    with mp.get_context("spawn").Pool(max(1, workers)) as pool:
+        for n, (i, (poses, success)) in enumerate(zip(todo, pool.imap(_label_generated, jobs)), 1):
+            np.savez(folder / f"{files[i].stem}.npz", poses=poses, success=success)
+            if n % 25 == 0 or n == len(todo):
+                print(f"[generated] {n}/{len(todo)} objects labelled", file=sys.stderr, flush=True)
+    arrays = [np.load(folder / f"{f.stem}.npz") for f in files]
+    K = min(len(a["poses"]) for a in arrays)
+    return {key: np.stack([a[key][:K] for a in arrays]) for key in ("poses", "success")}
+
+
+# ---------------------------------------------------------------------------------------------
 # entry point
 
 
@@ -275,6 +339,12 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
     ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
                       positive_fraction=0.5, splits=splits)
     meta["train_objects"] = len(ds)
+    if cfg.generated_grasps > 0:
+        ds.generated = build_generated(run, ds, split_files(data, "train", splits), cfg.generated_grasps, cfg.seed,
+                                       cfg.threads)
+        ds.generated_fraction = cfg.generated_fraction
+        meta["generated"] = {"grasps": int(ds.generated["success"].size),
+                             "positive_rate": float(ds.generated["success"].mean())}
     meta["classifier"] = {"crop": cfg.classifier_crop, "gripper": "franka_hand"}
     clf = GraspClassifier(gripper_points(load_gripper("franka_hand")), crop=cfg.classifier_crop)
 
