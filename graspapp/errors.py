@@ -24,3 +24,6 @@ class UnknownNameError(GraspAppError):
     def __init__(self, kind: str, name: str, known: list[str]):
         super().__init__(f"unknown {kind} '{name}'; valid: {', '.join(sorted(known))}")
         self.kind, self.name, self.known = kind, name, sorted(known)
+
+    def __reduce__(self):  # picklable, so a worker process can report it
+        return type(self), (self.kind, self.name, self.known)

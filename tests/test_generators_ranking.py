@@ -143,3 +143,17 @@ def test_file_grasps_for_another_gripper_keep_their_centres(tmp_path, cloud):
     g = make_generator("file", gripper=pinch, path=str(path)).generate(pc, 5, seed=0)
     assert g.gripper == "franka_hand"  # the pipeline converts to the robot's gripper
     assert np.allclose(grasp_centres(g.poses, GRIPPER), [0, 0, 0.1034])
+
+
+def test_rankers_resolve_in_a_fresh_process_and_errors_pickle():
+    # eval workers are spawned processes: `classifier` must resolve without importing generators first
+    import pickle
+    import subprocess
+    import sys
+
+    from graspapp.errors import UnknownNameError
+    r = subprocess.run([sys.executable, "-c", "from graspapp.ranking import list_rankers; print(list_rankers())"],
+                       capture_output=True, text=True, timeout=120)
+    assert "classifier" in r.stdout, r.stderr[-500:]
+    e = pickle.loads(pickle.dumps(UnknownNameError("ranker", "nope", ["b", "a"])))
+    assert str(e) == "unknown ranker 'nope'; valid: a, b" and e.known == ["a", "b"]

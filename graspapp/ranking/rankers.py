@@ -35,10 +35,19 @@ class GraspRanker(ABC):
 
 
 register_ranker = REGISTRY.register
-list_rankers = REGISTRY.names
+
+
+def _register_builtins() -> None:
+    import graspapp.generators  # noqa: F401  (registers the learned `classifier` ranker)
+
+
+def list_rankers() -> list[str]:
+    _register_builtins()
+    return REGISTRY.names()
 
 
 def make_ranker(name: str, gripper: GripperSpec, **options) -> GraspRanker:
+    _register_builtins()
     return REGISTRY.make(name, gripper=gripper, **options)
 
 

@@ -10,7 +10,8 @@ the rest from the failures (for the classifier); otherwise ``positives_only`` de
 ``generated`` ({"poses": (objects, views, G, 4, 4) in the mesh frame, "success": (objects,
 views, G)}) replaces ``generated_fraction`` of each item's grasps by a generator's own
 physics-labelled samples on the same view (GraspGen-style on-generator examples).
-Full clouds are sampled from the mesh surface; single-view clouds come from ``views/`` (``graspapp data render``) with only the grasps that view sees.
+Full clouds are sampled from the mesh surface; single-view clouds come from ``views/``
+(``graspapp data render``) with only the grasps that view sees.
 
 Augmentation (training only): a rotation about a uniformly random axis on the whole sphere
 (the authors drew the axis from the positive octant only), jitter with sigma 5 mm clipped
