@@ -258,7 +258,8 @@ def _label_generated(args) -> tuple[np.ndarray, np.ndarray]:
 
 def build_generated(run: Path, ds: GraspDataset, files: list[Path], grasps: int, seed: int, workers: int) -> dict:
     """{"poses": (objects, clouds, grasps, 4, 4), "success": ...}; one npz per object in
-    ``RUN/classifier_generated/``, so an interrupted run resumes."""
+    ``RUN/classifier_generated/``, so an interrupted run resumes (delete the folder after
+    retraining the run's DDM)."""
     import multiprocessing as mp
     if not (run / "ddm.safetensors").exists():
         raise InputError(f"generated_grasps needs this run's GraspLDM; train it first (graspapp train ddm --out {run})")
@@ -272,6 +273,9 @@ def build_generated(run: Path, ds: GraspDataset, files: list[Path], grasps: int,
             if n % 25 == 0 or n == len(todo):
                 print(f"[generated] {n}/{len(todo)} objects labelled", file=sys.stderr, flush=True)
     arrays = [np.load(folder / f"{f.stem}.npz") for f in files]
+    if any(a["poses"].shape[1] != grasps for a in arrays):
+        raise InputError(f"'{folder}' holds another number of grasps per view than generated_grasps = {grasps}; "
+                         "delete it to relabel")
     K = min(len(a["poses"]) for a in arrays)
     return {key: np.stack([a[key][:K] for a in arrays]) for key in ("poses", "success")}
 
