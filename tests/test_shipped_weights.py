@@ -1,5 +1,5 @@
 """The weights shipped in graspapp/weights load without pickle and produce grasps that hold
-in the physics test on a known object (a 5 x 4 x 8 cm box seen from one side)."""
+in the physics test on a known object (a 5 x 4 x 8 cm box seen by four cameras)."""
 
 import numpy as np
 import pytest
@@ -22,9 +22,9 @@ def box(tmp_path_factory):
     path = tmp_path_factory.mktemp("box") / "box.obj"
     mesh = trimesh.creation.box((0.05, 0.04, 0.08))
     mesh.export(path)
-    T, pts = render_views(mesh, 1, np.random.default_rng(4))[0]
+    views = render_views(mesh, 4, np.random.default_rng(4))
     with GraspTester(GRIPPER, GraspObject.from_mesh(path, 1.0, 150.0 * 0.05 * 0.04 * 0.08)) as tester:
-        yield PointCloud(pts, "object"), tester
+        yield [PointCloud(pts, "object") for _, pts in views], tester
 
 
 def test_the_default_weights_are_shipped_with_cards():
@@ -39,13 +39,18 @@ def test_the_default_weights_are_shipped_with_cards():
 @pytest.mark.parametrize("sampler", ["ddim", "dpmsolver++"])
 def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, sampler):
     """Bars set below what the shipped weights measure (README): an untrained model holds
-    none of these grasps; ours hold 26-28 %, and the classifier scores the holds higher."""
-    cloud, tester = box
-    gs = make_generator("graspldm", GRIPPER, sampler=sampler).generate(cloud, 50, seed=0)
-    assert len(gs) == 50 and np.isfinite(gs.poses).all() and (gs.widths <= GRIPPER.max_width).all()
-    centres = grasp_centres(gs.poses, GRIPPER)
-    assert np.median(np.linalg.norm(centres[:, None] - cloud.points[None], axis=2).min(1)) < 0.025
-    ok = np.array([tester.test(T).success for T in gs.poses])
-    assert ok.mean() >= 0.1, f"{sampler}: {ok.mean():.2f} of 50 grasps held"
-    scores = make_ranker("classifier", GRIPPER).score(cloud, gs).scores
-    assert scores[ok].mean() > scores[~ok].mean(), f"holds {scores[ok].mean():.3f} vs drops {scores[~ok].mean():.3f}"
+    none of these grasps; ours hold 30-44 % per view, and the classifier scores the holds
+    higher (0.80 against 0.65 over these four views)."""
+    clouds, tester = box
+    gen, ranker = make_generator("graspldm", GRIPPER, sampler=sampler), make_ranker("classifier", GRIPPER)
+    ok, scores = [], []
+    for cloud in clouds:
+        gs = gen.generate(cloud, 50, seed=0)
+        assert len(gs) == 50 and np.isfinite(gs.poses).all() and (gs.widths <= GRIPPER.max_width).all()
+        centres = grasp_centres(gs.poses, GRIPPER)
+        assert np.median(np.linalg.norm(centres[:, None] - cloud.points[None], axis=2).min(1)) < 0.025
+        ok.append([tester.test(T).success for T in gs.poses])
+        scores.append(ranker.score(cloud, gs).scores)
+    ok, scores = np.concatenate(ok).astype(bool), np.concatenate(scores)
+    assert ok.mean() >= 0.15, f"{sampler}: {ok.mean():.2f} of the grasps held"
+    assert scores[ok].mean() > scores[~ok].mean() + 0.05, f"holds {scores[ok].mean():.3f} vs drops {scores[~ok].mean():.3f}"
