@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 from collections.abc import Callable
 from typing import Generic, TypeVar
 
@@ -11,9 +12,16 @@ T = TypeVar("T")
 
 
 class Registry(Generic[T]):
-    def __init__(self, kind: str):
-        self.kind = kind
+    def __init__(self, kind: str, builtins: str | None = None):
+        """``builtins``: a module that registers more entries, imported on the first lookup
+        (so a fresh process, e.g. a spawned worker, finds them without importing it first)."""
+        self.kind, self._builtins = kind, builtins
         self._factories: dict[str, Callable[..., T]] = {}
+
+    def _load_builtins(self) -> None:
+        if self._builtins:
+            importlib.import_module(self._builtins)
+            self._builtins = None
 
     def register(self, name: str):
         def deco(factory: Callable[..., T]) -> Callable[..., T]:
@@ -22,9 +30,11 @@ class Registry(Generic[T]):
         return deco
 
     def names(self) -> list[str]:
+        self._load_builtins()
         return sorted(self._factories)
 
     def make(self, name: str, **kwargs) -> T:
+        self._load_builtins()
         if name not in self._factories:
             raise UnknownNameError(self.kind, name, self.names())
         return self._factories[name](**kwargs)

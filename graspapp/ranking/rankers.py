@@ -24,7 +24,7 @@ from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, PointCloud
 
-REGISTRY: Registry["GraspRanker"] = Registry("ranker")
+REGISTRY: Registry["GraspRanker"] = Registry("ranker", builtins="graspapp.generators.learned")  # `classifier`
 
 
 class GraspRanker(ABC):
@@ -35,19 +35,10 @@ class GraspRanker(ABC):
 
 
 register_ranker = REGISTRY.register
-
-
-def _register_builtins() -> None:
-    import graspapp.generators  # noqa: F401  (registers the learned `classifier` ranker)
-
-
-def list_rankers() -> list[str]:
-    _register_builtins()
-    return REGISTRY.names()
+list_rankers = REGISTRY.names
 
 
 def make_ranker(name: str, gripper: GripperSpec, **options) -> GraspRanker:
-    _register_builtins()
     return REGISTRY.make(name, gripper=gripper, **options)
 
 

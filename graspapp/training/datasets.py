@@ -99,7 +99,7 @@ class GraspDataset:
             raise InputError(f"rotation must be 'sphere' or 'z', got '{rotation}'")
         self.rotation = rotation
         self.folder, self.view = Path(folder), view
-        files = split_files(self.folder, split, splits)
+        self.files = files = split_files(self.folder, split, splits)
         self.records = [read_acronym(f) for f in files]
         self.meshes = [rec.load_mesh() for rec in self.records]
         if view == "single":

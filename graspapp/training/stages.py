@@ -45,7 +45,7 @@ from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
 from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from
 from graspapp.models.classifier import GraspClassifier, gripper_points
 from graspapp.models.graspldm import WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
-from graspapp.training.datasets import GraspDataset, split_files
+from graspapp.training.datasets import GraspDataset
 from graspapp.training.trainer import fit, pick_device
 
 STAGES = ("vae", "ddm", "task", "classifier")
@@ -256,14 +256,14 @@ def _label_generated(args) -> tuple[np.ndarray, np.ndarray]:
     return np.stack(poses).astype(np.float32), np.array(success, dtype=np.float32)
 
 
-def build_generated(run: Path, ds: GraspDataset, files: list[Path], grasps: int, seed: int, workers: int) -> dict:
+def build_generated(run: Path, ds: GraspDataset, grasps: int, seed: int, workers: int) -> dict:
     """{"poses": (objects, clouds, grasps, 4, 4), "success": ...}; one npz per object in
     ``RUN/classifier_generated/``, so an interrupted run resumes (delete the folder after
     retraining the run's DDM)."""
     import multiprocessing as mp
     if not (run / "ddm.safetensors").exists():
         raise InputError(f"generated_grasps needs this run's GraspLDM; train it first (graspapp train ddm --out {run})")
-    folder = run / "classifier_generated"
+    folder, files = run / "classifier_generated", ds.files
     folder.mkdir(exist_ok=True)
     todo = [i for i in range(len(files)) if not (folder / f"{files[i].stem}.npz").exists()]
     jobs = [(str(run), str(files[i]), _generated_clouds(ds, i, seed), grasps, seed) for i in todo]
@@ -313,6 +313,8 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
 
     if stage in ("ddm", "task"):
+        if cfg.ddm_latents not in ("sample", "mean"):
+            raise ConfigError(f"ddm_latents must be 'sample' or 'mean', got '{cfg.ddm_latents}'")
         vae, vae_card = load_part(run, "vae")
         vae.to(device)
         # the VAE's fields from its card (the denoiser must match the VAE it samples for),
@@ -334,8 +336,6 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         den = LatentDenoiser(mcfg, num_tasks=NUM_TASKS if stage == "task" else 0)
         den.shape_mean.copy_(cache["shape"].mean(0))
         den.shape_std.copy_(cache["shape"].std(0).clamp_min(1e-6))
-        if cfg.ddm_latents not in ("sample", "mean"):
-            raise ConfigError(f"ddm_latents must be 'sample' or 'mean', got '{cfg.ddm_latents}'")
         return fit(DDMObjective(den, cfg.ddm_latents), lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, stage == "task"),
                    run, stage, meta=meta, **common)
 
@@ -344,8 +344,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
                       positive_fraction=0.5, splits=splits)
     meta["train_objects"] = len(ds)
     if cfg.generated_grasps > 0:
-        ds.generated = build_generated(run, ds, split_files(data, "train", splits), cfg.generated_grasps, cfg.seed,
-                                       cfg.threads)
+        ds.generated = build_generated(run, ds, cfg.generated_grasps, cfg.seed, cfg.threads)
         ds.generated_fraction = cfg.generated_fraction
         meta["generated"] = {"grasps": int(ds.generated["success"].size),
                              "positive_rate": float(ds.generated["success"].mean())}
