@@ -132,7 +132,7 @@ def _object_success(args) -> dict:
         from graspapp.ranking import make_ranker
         ranker = make_ranker("classifier", gripper=gripper, weights=st.weights)
     row = {"object": Path(h5).stem, "generators": {}}
-    obj = GraspObject.from_mesh(rec.mesh_path, rec.scale, rec.mass, rec.com)
+    obj = GraspObject.from_record(rec)
     with GraspTester(gripper, obj) as tester:
         for spec in specs:
             gen = _generator(spec, st.weights)

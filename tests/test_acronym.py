@@ -57,3 +57,16 @@ def test_agreement_statistics():
     r = agreement([1, 1, 0, 0, 1, 0], [1, 0, 0, 0, 1, 1])
     assert r["confusion"] == {"flex1_ours1": 2, "flex1_ours0": 1, "flex0_ours1": 1, "flex0_ours0": 2}
     assert r["accuracy"] == round(4 / 6, 4) and r["kappa"] == round((4 / 6 - 0.5) / 0.5, 4)
+
+
+def test_simulated_centre_of_mass_comes_from_the_mesh():
+    # The published object/com is not in the mesh frame (axes permuted): this knife's lies
+    # 19 cm off the blade. The physics test must place the centre of mass inside the mesh.
+    from graspapp.sim.grasp_test import GraspObject
+
+    folder = shared_path("acronym", "affordance_subset", "grasps")
+    rec = read_acronym(next(folder.glob("Knife_5aaec976445f88662b994aa4e028ede1_*.h5")))
+    lo, hi = rec.load_mesh().bounds
+    assert not ((rec.com > lo) & (rec.com < hi)).all()
+    com = np.array(GraspObject.from_record(rec).com)
+    assert ((com > lo) & (com < hi)).all()

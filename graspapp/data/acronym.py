@@ -43,7 +43,7 @@ class AcronymRecord:
     gripper_type: str = "panda"
     gripper_configuration: tuple[float, ...] = (0.04,)
     density: float | None = None
-    com: np.ndarray | None = None
+    com: np.ndarray | None = None        # as stored; real ACRONYM files: not in the mesh frame (GraspObject.from_record)
     inertia: np.ndarray | None = None
     volume: float | None = None
     extra: dict[str, np.ndarray] = field(default_factory=dict)   # other datasets, by h5 path

@@ -40,7 +40,7 @@ def validate_against_flex(files: list[Path], per_file: int = 100, seed: int = 0,
     for k, f in enumerate(files):
         rec = read_acronym(f)
         idx = np.sort(rng.choice(len(rec.transforms), min(per_file, len(rec.transforms)), replace=False))
-        obj = GraspObject.from_mesh(rec.mesh_path, rec.scale, rec.mass, rec.com)
+        obj = GraspObject.from_record(rec)
         with GraspTester(gripper, obj, cfg) as tester:
             labels = np.array([tester.test(rec.transforms[i]).success for i in idx])
             if repeat:

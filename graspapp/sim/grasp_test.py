@@ -70,6 +70,15 @@ class GraspObject:
             com = (m.center_mass if m.is_watertight else m.convex_hull.center_mass) * scale
         return cls(convex_decomposition(Path(mesh)), scale, mass, tuple(float(c) for c in com), merged_mesh(Path(mesh)))
 
+    @classmethod
+    def from_record(cls, rec) -> "GraspObject":
+        """The object of an ACRONYM record (``data.acronym.AcronymRecord``), its centre of
+        mass computed from the mesh (uniform density, as ACRONYM assumed). The published
+        ``object/com`` is not in the mesh frame: in 144 of the 197 shared files it is the
+        mesh's centre of mass with the axes permuted, (z, x, y) in 134, and 47 match no
+        permutation; using it put the knives' centre of mass up to 19 cm off the blade."""
+        return cls.from_mesh(rec.mesh_path, rec.scale, rec.mass)
+
 
 @dataclass(frozen=True)
 class GraspTestResult:

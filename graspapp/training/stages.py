@@ -248,7 +248,7 @@ def _label_generated(args) -> tuple[np.ndarray, np.ndarray]:
     gripper = load_gripper("franka_hand")
     gen = LatentGraspGenerator(gripper, weights=run)
     poses, success = [], []
-    with GraspTester(gripper, GraspObject.from_mesh(rec.mesh_path, rec.scale, rec.mass, rec.com)) as tester:
+    with GraspTester(gripper, GraspObject.from_record(rec)) as tester:
         for k, pts in enumerate(clouds):
             gs = gen.generate(PointCloud(np.asarray(pts, dtype=np.float64), "object"), grasps, seed=seed * 1000 + k)
             poses.append(gs.poses)
