@@ -75,18 +75,22 @@ def object_plan(preset: DataPreset) -> list[tuple[int, str]]:
 
 
 def _candidates(preset: DataPreset, mesh, tester: GraspTester, rng: np.random.Generator):
-    """Oversample, drop most spawn collisions (a ``colliding_fraction`` stays as negatives)."""
+    """Oversample 3x, drop most spawn collisions (a ``colliding_fraction`` stays as
+    negatives). The pool is checked in order only until both quotas are full: the same
+    candidates as checking all of it, at a third of the checks on mostly convex objects."""
     n = preset.candidates_per_object
-    g = tester.gripper
-    pool = sample_candidates(mesh, g, 3 * n, rng, preset.random_fraction, preset.friction)
-    gap = np.array([tester.spawn_gap(T) for T in pool])
-    colliding = gap < preset.test.spawn_clearance
-    free, hit = np.flatnonzero(~colliding), np.flatnonzero(colliding)
-    n_hit = min(len(hit), int(round(n * preset.colliding_fraction)))
+    pool = sample_candidates(mesh, tester.gripper, 3 * n, rng, preset.random_fraction, preset.friction)
+    want_hit = int(round(n * preset.colliding_fraction))
+    free, hit = [], []
+    for k, T in enumerate(pool):
+        (hit if tester.collides_at_spawn(T) else free).append(k)
+        if len(free) >= n - want_hit and len(hit) >= want_hit:
+            break
+    n_hit = min(len(hit), want_hit)
     n_free = min(len(free), n - n_hit)
     n_hit = min(len(hit), n - n_free)  # top up with collisions if too few are free
-    keep = np.sort(np.concatenate([free[:n_free], hit[:n_hit]]))
-    return pool[keep], colliding[keep]
+    keep = np.sort(np.array(free[:n_free] + hit[:n_hit], dtype=int))
+    return pool[keep], np.isin(keep, hit)
 
 
 def label_object(preset: DataPreset, index: int, family: str, out: Path,

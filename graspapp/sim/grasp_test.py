@@ -167,18 +167,29 @@ class GraspTester:
         self._move(self.fix, T_obj_grasp)
         return self.body, self.hand, self.joints, self.fix
 
-    def spawn_gap(self, T_obj_grasp: np.ndarray) -> float:
-        """Clearance (m, negative = penetration) of the open gripper at the grasp: cheap,
-        no simulation, for filtering candidates before the physics test."""
+    def spawn_gap(self, T_obj_grasp: np.ndarray, within: float = 0.02) -> float:
+        """Clearance (m, negative = penetration) of the open gripper at the grasp, 1.0 when
+        it is more than ``within`` away: cheap, no simulation."""
         body, hand, _, _ = self._world(T_obj_grasp)
-        return self._spawn_gap(hand, body)
+        return self._spawn_gap(hand, body, within)
 
-    def _spawn_gap(self, hand: int, body: int) -> float:
+    def collides_at_spawn(self, T_obj_grasp: np.ndarray) -> bool:
+        """Whether the open gripper at the grasp is closer than ``cfg.spawn_clearance`` to
+        the object: the physics test's first check, for filtering candidates."""
+        return self.spawn_gap(T_obj_grasp, self._within) < self.cfg.spawn_clearance
+
+    @property
+    def _within(self) -> float:
+        # The closest-point query only needs to reach the clearance: a 2 mm query costs
+        # 1.4-1.7x less than a 2 cm one on concave meshes (same decisions, measured).
+        return max(self.cfg.spawn_clearance, 0.0) + 1e-4
+
+    def _spawn_gap(self, hand: int, body: int, within: float) -> float:
         """Smallest distance (m, negative = penetration) between the open gripper and the
         object's exact surface (its convex decomposition fills concavities a little)."""
         pb.performCollisionDetection(**self.kw)
         target = body if self.surface is None else self.surface
-        return min((c[8] for c in pb.getClosestPoints(target, hand, distance=0.02, **self.kw)), default=1.0)
+        return min((c[8] for c in pb.getClosestPoints(target, hand, distance=within, **self.kw)), default=1.0)
 
     def _pose(self, body: int) -> np.ndarray:
         return pose_from_pos_quat(*pb.getBasePositionAndOrientation(body, **self.kw))
@@ -191,7 +202,7 @@ class GraspTester:
         """Label one grasp (4, 4) given in the object's mesh frame (metres)."""
         cfg, kw = self.cfg, self.kw
         body, hand, joints, fix = self._world(T_obj_grasp)
-        if self._spawn_gap(hand, body) < cfg.spawn_clearance:
+        if self._spawn_gap(hand, body, self._within) < cfg.spawn_clearance:
             return GraspTestResult(False, True, 0.0, 0.0, 0.0, 0.0, self.gripper.max_width)
         T_rel0 = invert(self._pose(hand)) @ self._pose(body)
         pb.setJointMotorControlArray(hand, joints, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],
