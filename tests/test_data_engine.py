@@ -59,6 +59,35 @@ def test_labels_are_deterministic_and_resume_loses_nothing(tmp_path):
     assert h5_path(tmp_path / "b", "cube", 0).exists()
 
 
+def test_candidate_selection_equals_checking_the_whole_pool(tmp_path):
+    # _candidates stops checking the pool once both quotas are full; the result must be the
+    # first free and first colliding candidates of the whole pool, in pool order.
+    from graspapp.data.generate import _candidates
+    from graspapp.data.sampling import sample_candidates
+    from graspapp.robots import load_gripper
+    from graspapp.sim.grasp_test import GraspObject, GraspTester
+
+    preset = DataPreset(candidates_per_object=40)
+    obj = make_object("cylinder", np.random.default_rng(3))
+    obj.mesh.export(tmp_path / "m.obj")
+    with GraspTester(load_gripper("franka_hand"), GraspObject.from_mesh(tmp_path / "m.obj", 1.0, 0.1)) as tester:
+        checks = []
+        check = tester.collides_at_spawn
+        tester.collides_at_spawn = lambda x: checks.append(1) or check(x)
+        T, colliding = _candidates(preset, obj.mesh, tester, np.random.default_rng(5))
+        tester.collides_at_spawn = check
+        pool = sample_candidates(obj.mesh, tester.gripper, 120, np.random.default_rng(5), preset.random_fraction,
+                                 preset.friction)
+        hit = np.array([tester.collides_at_spawn(x) for x in pool])
+    free, col = np.flatnonzero(~hit), np.flatnonzero(hit)
+    n_hit = min(len(col), 8)
+    n_free = min(len(free), 40 - n_hit)
+    n_hit = min(len(col), 40 - n_free)
+    keep = np.sort(np.concatenate([free[:n_free], col[:n_hit]]))
+    assert np.array_equal(T, pool[keep]) and np.array_equal(colliding, hit[keep])
+    assert colliding.sum() == 8 and len(checks) < len(pool)  # quotas met before the pool's end
+
+
 def test_a_local_ray_run_gives_the_same_labels(tmp_path):
     pytest.importorskip("ray")
     preset = DataPreset(families=("cube",), objects_per_family=2, candidates_per_object=20)
