@@ -52,6 +52,11 @@ def test_grasp_vector_round_trip():
     v = encode_grasps(T, c)
     assert v.shape == (50, 6) and np.abs(v[:, 3:]).max() <= 2.0 + 1e-9
     assert np.allclose(decode_grasps(v, c), T)
+    # encoding the grasp centre instead of the base: same round trip, translation = centre
+    d = 0.1034
+    vc = encode_grasps(T, c, origin=d)
+    assert np.allclose(vc[:, :3] * 0.05 + c, T[:, :3, 3] + d * T[:, :3, 2]) and np.allclose(vc[:, 3:], v[:, 3:])
+    assert np.allclose(decode_grasps(vc, c, origin=d), T)
 
 
 @pytest.mark.parametrize("sampler", ["ddpm", "ddim", "dpmsolver++", "unipc"])

@@ -106,7 +106,7 @@ class LatentGraspGenerator(GraspGenerator):
             else:
                 z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task)
             v, width = self.vae.decode(z, shape)
-        poses = decode_grasps(v.double().numpy(), centroid)
+        poses = decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin)
         widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)
         return GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
 

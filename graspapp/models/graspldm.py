@@ -41,6 +41,7 @@ from graspapp.models.resnet1d import FiLMResMLP, FiLMResNet1D
 class GraspLDMConfig:
     shape_dim: int = 192            # 3 x 64, the paper's full-cloud shape latent
     latent_dim: int = 4             # grasp latent (4 full cloud, 16 single view)
+    grasp_origin: float = 0.0       # m along +z whose position the grasp vector encodes (0: the base, the paper's)
     vae: str = "mlp"                                # grasp encoder/decoder: "mlp" (FiLMResMLP) or "resnet1d"
     vae_width: int = 256                            # mlp
     vae_blocks: int = 3                             # mlp

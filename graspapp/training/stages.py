@@ -307,7 +307,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     if stage == "vae":
         ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                          splits=splits)
+                          splits=splits, origin=cfg.model.grasp_origin)
         meta["train_objects"] = len(ds)
         objective = VAEObjective(GraspVAE(cfg.model), cfg, sc.steps)
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
@@ -327,7 +327,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
             cache = load_file(cache_path)
         else:
             ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                              rotation="z" if stage == "task" else "sphere", splits=splits)
+                              rotation="z" if stage == "task" else "sphere", splits=splits, origin=mcfg.grasp_origin)
             cache = build_latent_cache(vae, ds, cfg.cache_clouds, sc.grasps_per_object, cfg.seed, device)
             save_file(cache, cache_path)
         if stage == "task" and (cache["task"] < 0).any():
