@@ -167,16 +167,12 @@ class GraspTester:
         self._move(self.fix, T_obj_grasp)
         return self.body, self.hand, self.joints, self.fix
 
-    def spawn_gap(self, T_obj_grasp: np.ndarray, within: float = 0.02) -> float:
-        """Clearance (m, negative = penetration) of the open gripper at the grasp, 1.0 when
-        it is more than ``within`` away: cheap, no simulation."""
-        body, hand, _, _ = self._world(T_obj_grasp)
-        return self._spawn_gap(hand, body, within)
-
     def collides_at_spawn(self, T_obj_grasp: np.ndarray) -> bool:
         """Whether the open gripper at the grasp is closer than ``cfg.spawn_clearance`` to
-        the object: the physics test's first check, for filtering candidates."""
-        return self.spawn_gap(T_obj_grasp, self._within) < self.cfg.spawn_clearance
+        the object: the physics test's first check, cheap (no simulation), for filtering
+        candidates."""
+        body, hand, _, _ = self._world(T_obj_grasp)
+        return self._spawn_gap(hand, body, self._within) < self.cfg.spawn_clearance
 
     @property
     def _within(self) -> float:
