@@ -39,8 +39,8 @@ def test_the_default_weights_are_shipped_with_cards():
 @pytest.mark.parametrize("sampler", ["ddim", "dpmsolver++"])
 def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, sampler):
     """Bars set below what the shipped weights measure (README): an untrained model holds
-    none of these grasps; ours hold 30-44 % per view, and the classifier scores the holds
-    higher (0.80 against 0.65 over these four views)."""
+    none of these grasps; ours hold 42-70 % per view, and the classifier scores the holds
+    higher (0.75 against 0.65 over these four views)."""
     clouds, tester = box
     gen, ranker = make_generator("graspldm", GRIPPER, sampler=sampler), make_ranker("classifier", GRIPPER)
     ok, scores = [], []

@@ -172,20 +172,18 @@ class GraspTester:
         the object: the physics test's first check, cheap (no simulation), for filtering
         candidates."""
         body, hand, _, _ = self._world(T_obj_grasp)
-        return self._spawn_gap(hand, body, self._within) < self.cfg.spawn_clearance
+        return self._collides(hand, body)
 
-    @property
-    def _within(self) -> float:
-        # The closest-point query only needs to reach the clearance: a 2 mm query costs
-        # 1.4-1.7x less than a 2 cm one on concave meshes (same decisions, measured).
-        return max(self.cfg.spawn_clearance, 0.0) + 1e-4
-
-    def _spawn_gap(self, hand: int, body: int, within: float) -> float:
-        """Smallest distance (m, negative = penetration) between the open gripper and the
-        object's exact surface (its convex decomposition fills concavities a little)."""
+    def _collides(self, hand: int, body: int) -> bool:
+        """The open gripper is closer than ``cfg.spawn_clearance`` (negative: deeper than
+        that penetration) to the object's exact surface (its convex decomposition fills
+        concavities a little). The closest-point query reaches only the clearance: 1.4-1.7x
+        cheaper than a 2 cm one on concave meshes, same decisions (measured)."""
+        clearance = self.cfg.spawn_clearance
         pb.performCollisionDetection(**self.kw)
         target = body if self.surface is None else self.surface
-        return min((c[8] for c in pb.getClosestPoints(target, hand, distance=within, **self.kw)), default=1.0)
+        near = pb.getClosestPoints(target, hand, distance=max(clearance, 0.0) + 1e-4, **self.kw)
+        return min((c[8] for c in near), default=np.inf) < clearance
 
     def _pose(self, body: int) -> np.ndarray:
         return pose_from_pos_quat(*pb.getBasePositionAndOrientation(body, **self.kw))
@@ -198,7 +196,7 @@ class GraspTester:
         """Label one grasp (4, 4) given in the object's mesh frame (metres)."""
         cfg, kw = self.cfg, self.kw
         body, hand, joints, fix = self._world(T_obj_grasp)
-        if self._spawn_gap(hand, body, self._within) < cfg.spawn_clearance:
+        if self._collides(hand, body):
             return GraspTestResult(False, True, 0.0, 0.0, 0.0, 0.0, self.gripper.max_width)
         T_rel0 = invert(self._pose(hand)) @ self._pose(body)
         pb.setJointMotorControlArray(hand, joints, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],
