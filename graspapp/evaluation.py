@@ -47,6 +47,7 @@ class EvalSettings:
     seed: int = 0
     split: str = "test"
     splits: str = ""             # a splits JSON (default DATA/splits.json)
+    guidance: float | None = None  # task eval: classifier-free guidance scale (None: the generator's default)
 
 
 def test_objects(data: Path, limit: int | None, seed: int, split: str = "test",
@@ -250,28 +251,35 @@ def emd_eval(data: Path, specs: list[str], settings: EvalSettings, objects: int 
 def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, progress=None) -> dict:
     """Precision of region-conditioned sampling: the share of grasps generated for a region
     whose gripper root lands in that region of the upright object (clouds rotated about +z
-    only, so "top" keeps its meaning)."""
+    only, so "top" keeps its meaning), and those grasps' physics success."""
     from graspapp.data.sampling import region_labels
     from graspapp.generators import make_generator
     from graspapp.generators.learned import TASKS
     from graspapp.robots import load_gripper
+    from graspapp.sim.grasp_test import GraspObject, GraspTester
     files, dropped = test_objects(data, objects, settings.seed, settings.split, Path(settings.splits) if settings.splits else None)
-    gens = {t: make_generator("graspldm", gripper=load_gripper("franka_hand"), weights=settings.weights, task=t)
+    gripper = load_gripper("franka_hand")
+    gens = {t: make_generator("graspldm", gripper=gripper, weights=settings.weights, task=t, guidance=settings.guidance)
             for t in TASKS}
     rows = []
     for i, h5 in enumerate(files):
         rec = read_acronym(h5)
         mesh = rec.load_mesh()
         rng = np.random.default_rng([settings.seed, i])
-        row = {"object": h5.stem}
-        for t, gen in gens.items():
-            hits = []
-            for k, (cloud, R) in enumerate(eval_clouds(mesh, settings.view, settings.clouds, rng, rotation="z")):
-                gs = gen.generate(cloud, settings.grasps, seed=settings.seed * 1000 + k)
-                hits.append(float((region_labels(_to_mesh_frame(gs.poses, R), mesh) == TASKS.index(t)).mean()))
-            row[t] = float(np.mean(hits))
+        row = {"object": h5.stem, "success": {}}
+        with GraspTester(gripper, GraspObject.from_record(rec)) as tester:
+            for t, gen in gens.items():
+                hits, ok = [], []
+                for k, (cloud, R) in enumerate(eval_clouds(mesh, settings.view, settings.clouds, rng, rotation="z")):
+                    poses = _to_mesh_frame(gen.generate(cloud, settings.grasps, seed=settings.seed * 1000 + k).poses, R)
+                    hits.append(float((region_labels(poses, mesh) == TASKS.index(t)).mean()))
+                    ok.append(np.mean([tester.test(T).success for T in poses]))
+                row[t] = float(np.mean(hits))
+                row["success"][t] = float(np.mean(ok))
         rows.append(row)
         progress and progress(i + 1, len(files), row)
     per_task = {t: float(np.mean([r[t] for r in rows])) for t in TASKS}
+    success = {t: float(np.median([r["success"][t] for r in rows])) for t in TASKS}
     return {"settings": settings.__dict__, "objects": len(rows), "filtered_out": dropped, "per_task": per_task,
-            "precision": float(np.mean(list(per_task.values()))), "per_object": rows}
+            "precision": float(np.mean(list(per_task.values()))), "success_median": success,
+            "guidance": gens[TASKS[0]].guidance, "per_object": rows}

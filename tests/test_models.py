@@ -110,3 +110,18 @@ def test_hand_written_ddim_equals_diffusers_ddim():
     ours = ddim_sample(den, shape, steps=20, generator=torch.Generator().manual_seed(3))
     ref = sample_latents(den, shape, "ddim", steps=20, generator=torch.Generator().manual_seed(3))
     assert torch.allclose(ours, ref, atol=1e-4)
+
+
+def test_classifier_free_guidance_mixes_the_task_and_unconditional_predictions():
+    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, guided_eps
+    torch.manual_seed(0)
+    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1),
+                         cond_dim=16, num_tasks=3).eval()
+    torch.nn.init.normal_(den.task.weight)
+    z, t, shape, task = torch.randn(5, 4), torch.randint(0, 1000, (5,)), torch.randn(5, 8), torch.tensor([0, 1, 2, 0, 1])
+    with torch.no_grad():
+        cond, uncond = den(z, t, shape, task), den(z, t, shape, None)
+        assert torch.allclose(den(z, t, shape, torch.full_like(task, -1)), uncond)   # -1: no task
+        assert not torch.allclose(cond, uncond)
+        assert torch.allclose(guided_eps(den, z, t, shape, task, 1.0), cond)
+        assert torch.allclose(guided_eps(den, z, t, shape, task, 3.0), uncond + 3.0 * (cond - uncond), atol=1e-6)

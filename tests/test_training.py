@@ -124,7 +124,8 @@ def test_generators_and_ranker_load_the_run(run):
     g = load_gripper("franka_hand")
     cloud = PointCloud(np.random.default_rng(0).normal(0, 0.03, (500, 3)) + [0.4, 0.0, 0.1], "world")
     for name, opts in [("graspldm", {"sampler": "ddim", "steps": 10}), ("graspldm", {"sampler": "dpmsolver++"}),
-                       ("graspldm", {"task": "top", "steps": 10}), ("graspvae", {})]:
+                       ("graspldm", {"task": "top", "steps": 10}), ("graspldm", {"task": "body", "guidance": 3.0}),
+                       ("graspvae", {})]:
         gs = make_generator(name, g, weights=str(run), **opts).generate(cloud, 20, seed=3)
         again = make_generator(name, g, weights=str(run), **opts).generate(cloud, 20, seed=3)
         assert len(gs) == 20 and gs.frame == "world" and gs.gripper == "franka_hand"
@@ -143,6 +144,8 @@ def test_missing_weights_and_bad_options_are_one_line_errors(run):
         make_generator("graspldm", g, weights="/nonexistent")
     with pytest.raises(InputError, match="unknown sampler"):
         make_generator("graspldm", g, weights=str(run), sampler="euler")
+    with pytest.raises(InputError, match="guidance needs a task model"):
+        make_generator("graspldm", g, weights=str(run), guidance=2.0)
 
 
 def test_single_view_without_renders_is_refused(tmp_path):
@@ -173,7 +176,7 @@ def test_eval_commands_write_summaries(dataset, run, tmp_path):
     e = emd_eval(dataset, ["graspvae"], st, resamples=1)
     assert e["generators"]["graspvae"] is None or e["generators"]["graspvae"]["median"] >= 0
     t = task_eval(dataset, st)
-    assert 0 <= t["precision"] <= 1
+    assert 0 <= t["precision"] <= 1 and all(0 <= v <= 1 for v in t["success_median"].values())
     T = np.tile(np.eye(4), (5, 1, 1))
     assert se3_emd(T, T) == 0.0
 

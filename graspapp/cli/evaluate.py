@@ -42,6 +42,9 @@ def add_parser(sub) -> None:
         if name == "success":
             q.add_argument("--workers", type=int, default=2)
             q.add_argument("--no-rank", action="store_true", help="skip the classifier's top-1/top-10 figures")
+        if name == "task":
+            q.add_argument("--guidance", type=float, default=None,
+                           help="classifier-free guidance scale (default: the generator's, 1 = none)")
         if name == "emd":
             q.add_argument("--resamples", type=int, default=5)
         q.set_defaults(func=run)
@@ -53,7 +56,8 @@ def run(args) -> int:
     single = args.view == "single"
     st = EvalSettings(view=args.view, clouds=args.clouds or (20 if single else 3),
                       grasps=args.grasps or (25 if single else 100), weights=args.weights,
-                      rank=not getattr(args, "no_rank", False), seed=args.seed, split=args.split, splits=args.splits)
+                      rank=not getattr(args, "no_rank", False), seed=args.seed, split=args.split, splits=args.splits,
+                      guidance=getattr(args, "guidance", None))
     out = args.out or Path("out") / time.strftime(f"eval-{args.eval}-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
 
@@ -79,8 +83,10 @@ def run(args) -> int:
             print(f"{spec:22s} median {g['median']:.4f}  mean {g['mean']:.4f}" if g else f"{spec:22s} -")
     else:
         summary = task_eval(args.data, st, args.objects, progress)
-        print(f"task precision over {summary['objects']} objects: {summary['precision']:.3f} "
-              + " ".join(f"{t} {v:.3f}" for t, v in summary["per_task"].items()))
+        print(f"task precision over {summary['objects']} objects (guidance {summary['guidance']:g}): "
+              f"{summary['precision']:.3f} " + " ".join(f"{t} {v:.3f}" for t, v in summary["per_task"].items()))
+        print("median physics success of those grasps: "
+              + " ".join(f"{t} {v:.3f}" for t, v in summary["success_median"].items()))
     (out / "summary.json").write_text(json.dumps(summary, indent=1, default=str))
     print(f"summary: {out / 'summary.json'}")
     return 0

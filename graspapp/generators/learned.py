@@ -12,7 +12,9 @@ in the cloud's frame for the Franka hand (ACRONYM convention), with the decoder'
 Samplers (``sampler`` option, all on the same denoiser): ``ddpm`` (1000 steps), ``ddim``
 (100 steps, graspapp's own loop: equal to diffusers' DDIM and ~6x cheaper per step here),
 ``dpmsolver++`` and ``unipc`` (10 steps, diffusers). ``task`` = top / body / bottom uses the
-task-conditioned denoiser.
+task-conditioned denoiser, with classifier-free guidance of scale ``guidance`` when that model
+learnt the unconditional prediction too (card ``task_dropout`` > 0; default
+``TASK_GUIDANCE``); each step then costs two network evaluations.
 
 Example::
 
@@ -42,6 +44,7 @@ DEFAULT_WEIGHTS = "graspldm_single"
 TASKS = ("top", "body", "bottom")
 SAMPLERS = ("ddpm", "ddim", "dpmsolver++", "unipc")
 MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are for
+TASK_GUIDANCE = 2.0  # classifier-free guidance scale of task sampling (README: precision by scale)
 
 
 def list_weights() -> list[str]:
@@ -75,7 +78,7 @@ class LatentGraspGenerator(GraspGenerator):
 
     def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim",
                  steps: int | None = None, task: str | None = None, num_points: int = 1024, threads: int = 1,
-                 diffusion: bool = True):
+                 diffusion: bool = True, guidance: float | None = None):
         if sampler not in SAMPLERS:
             raise InputError(f"unknown sampler '{sampler}'; choose one of {', '.join(SAMPLERS)}")
         if task is not None and task not in TASKS:
@@ -86,7 +89,12 @@ class LatentGraspGenerator(GraspGenerator):
         torch.set_num_threads(threads)  # 1: 2 threads stalled 20-40x under load on 2 cores
         self.vae, self.card = load_models(self.run, "vae")
         self.model_gripper = load_gripper(MODEL_GRIPPER)
-        self.denoiser = load_models(self.run, "task" if task else "ddm")[0] if diffusion else None
+        self.denoiser, card = load_models(self.run, "task" if task else "ddm") if diffusion else (None, {})
+        guided = task is not None and card.get("config", {}).get("task_dropout", 0.0) > 0
+        if guidance is not None and guidance != 1.0 and not guided:
+            raise InputError("guidance needs a task model trained with task_dropout > 0 (and a task); "
+                             "retrain it with `graspapp train task --set task_dropout=0.1` or drop guidance")
+        self.guidance = guidance if guidance is not None else (TASK_GUIDANCE if guided else 1.0)
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
                  observation: Observation | None = None) -> GraspSet:
@@ -102,9 +110,10 @@ class LatentGraspGenerator(GraspGenerator):
             if not self.diffusion:
                 z = torch.randn((num_grasps, self.vae.cfg.latent_dim), generator=g)
             elif self.sampler == "ddim":
-                z = ddim_sample(self.denoiser, shape, self.steps or 100, generator=g, task=task)
+                z = ddim_sample(self.denoiser, shape, self.steps or 100, generator=g, task=task, guidance=self.guidance)
             else:
-                z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task)
+                z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task,
+                                   guidance=self.guidance)
             v, width = self.vae.decode(z, shape)
         poses = decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin)
         widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)

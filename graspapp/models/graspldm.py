@@ -128,11 +128,24 @@ class LatentDenoiser(nn.Module):
 
     def forward(self, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
                 task: torch.Tensor | None = None) -> torch.Tensor:
-        """Predicted noise for latents z (B, L) at integer timesteps t (B,)."""
+        """Predicted noise for latents z (B, L) at integer timesteps t (B,); a task index of -1
+        means "no task" (the unconditional branch of classifier-free guidance)."""
         cond = self.time(t.float() / self.cfg.timesteps) + self.shape((shape - self.shape_mean) / self.shape_std)
         if self.task is not None and task is not None:
-            cond = cond + self.task(task)
+            cond = cond + self.task(task.clamp(min=0)) * (task >= 0)[:, None]
         return self.net(z, cond)
+
+
+def guided_eps(denoiser: LatentDenoiser, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
+               task: torch.Tensor | None, guidance: float = 1.0) -> torch.Tensor:
+    """Noise prediction with classifier-free guidance: eps_u + w (eps_task - eps_u), both
+    branches in one batch; w = 1 (or no task) is the plain conditional prediction."""
+    if task is None or guidance == 1.0:
+        return denoiser(z, t, shape, task)
+    both = denoiser(torch.cat([z, z]), torch.cat([t, t]), torch.cat([shape, shape]),
+                    torch.cat([task, torch.full_like(task, -1)]))
+    cond, uncond = both.chunk(2)
+    return uncond + guidance * (cond - uncond)
 
 
 def make_scheduler(name: str, cfg: GraspLDMConfig):
@@ -174,7 +187,8 @@ def alphas_cumprod(cfg: GraspLDMConfig) -> torch.Tensor:
 
 @torch.no_grad()
 def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
-                generator: torch.Generator | None = None, task: torch.Tensor | None = None) -> torch.Tensor:
+                generator: torch.Generator | None = None, task: torch.Tensor | None = None,
+                guidance: float = 1.0) -> torch.Tensor:
     """Deterministic DDIM (eta = 0) with diffusers' "leading" timesteps, written out because
     diffusers' DDIM step costs ~19 ms of overhead per step on this CPU against 3 ms for the
     network itself; equal to ``sample_latents(..., "ddim")`` to float precision (tested)."""
@@ -186,7 +200,7 @@ def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
     for i, t in enumerate(ts):
         a_t = ab[t]
         a_prev = ab[ts[i + 1]] if i + 1 < len(ts) else torch.ones((), device=z.device)
-        eps = denoiser(z, torch.full((len(z),), t, device=z.device), shape, task)
+        eps = guided_eps(denoiser, z, torch.full((len(z),), t, device=z.device), shape, task, guidance)
         x0 = (z - (1 - a_t).sqrt() * eps) / a_t.sqrt()
         z = a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps
     return z
@@ -194,14 +208,15 @@ def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
 
 @torch.no_grad()
 def sample_latents(denoiser: LatentDenoiser, shape: torch.Tensor, sampler: str = "ddim", steps: int | None = None,
-                   generator: torch.Generator | None = None, task: torch.Tensor | None = None) -> torch.Tensor:
+                   generator: torch.Generator | None = None, task: torch.Tensor | None = None,
+                   guidance: float = 1.0) -> torch.Tensor:
     """Reverse diffusion from N(0, I) for each row of ``shape`` (B, D) -> latents (B, L)."""
     sched = make_scheduler(sampler, denoiser.cfg)
     steps = steps or {"ddpm": denoiser.cfg.timesteps, "ddim": 100}.get(sampler, 10)
     sched.set_timesteps(steps)
     z = torch.randn((len(shape), denoiser.cfg.latent_dim), generator=generator).to(shape.device)
     for t in sched.timesteps:
-        eps = denoiser(z, t.expand(len(z)), shape, task)
+        eps = guided_eps(denoiser, z, t.expand(len(z)), shape, task, guidance)
         kwargs = {"generator": generator} if sampler in ("ddpm", "ddim") else {}
         z = sched.step(eps, t, z, **kwargs).prev_sample
     return z

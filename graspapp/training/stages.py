@@ -85,6 +85,7 @@ class TrainConfig:
     synthetic_negatives: float = 0.25
     generated_grasps: int = 0       # classifier: grasps per view from this run's own GraspLDM, physics-labelled (0: off)
     generated_fraction: float = 0.25  # classifier: share of each cloud's grasps taken from those
+    task_dropout: float = 0.1       # task model: share of latents trained without their region (classifier-free guidance)
     vae: StageConfig = field(default_factory=lambda: StageConfig(steps=3000))
     ddm: StageConfig = field(default_factory=lambda: StageConfig(steps=6000, batch=512, ema=0.999))
     task: StageConfig = field(default_factory=lambda: StageConfig(steps=4000, batch=512, ema=0.999))
@@ -208,14 +209,16 @@ def build_latent_cache(vae: GraspVAE, ds: GraspDataset, clouds: int, grasps: int
     return {k: torch.stack(v).contiguous() for k, v in out.items()}
 
 
-def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, with_task: bool) -> dict:
+def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, with_task: bool,
+                  task_dropout: float = 0.0) -> dict:
     g = torch.Generator().manual_seed(int(np.random.default_rng([seed, rank, step]).integers(2**62)))
     M, G = cache["mu"].shape[:2]
     m = torch.randint(0, M, (n,), generator=g)
     j = torch.randint(0, G, (n,), generator=g)
     batch = {"shape": cache["shape"][m], "mu": cache["mu"][m, j], "logvar": cache["logvar"][m, j]}
     if with_task:
-        batch["task"] = cache["task"][m, j]
+        task = cache["task"][m, j].long()
+        batch["task"] = torch.where(torch.rand(n, generator=g) < task_dropout, -1, task)
     return batch
 
 
@@ -336,7 +339,9 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         den = LatentDenoiser(mcfg, num_tasks=NUM_TASKS if stage == "task" else 0)
         den.shape_mean.copy_(cache["shape"].mean(0))
         den.shape_std.copy_(cache["shape"].std(0).clamp_min(1e-6))
-        return fit(DDMObjective(den, cfg.ddm_latents), lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, stage == "task"),
+        task = stage == "task"
+        return fit(DDMObjective(den, cfg.ddm_latents),
+                   lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, task, cfg.task_dropout if task else 0.0),
                    run, stage, meta=meta, **common)
 
     from graspapp.robots import load_gripper
