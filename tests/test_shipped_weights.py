@@ -54,3 +54,17 @@ def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, 
     ok, scores = np.concatenate(ok).astype(bool), np.concatenate(scores)
     assert ok.mean() >= 0.15, f"{sampler}: {ok.mean():.2f} of the grasps held"
     assert scores[ok].mean() > scores[~ok].mean() + 0.05, f"holds {scores[ok].mean():.3f} vs drops {scores[~ok].mean():.3f}"
+
+
+def test_shipped_task_model_puts_grasps_in_the_requested_region(box):
+    """Classifier-free guidance (w = 2) puts 97.5-100 % of the grasps where asked on the upright
+    box, without guidance 82.5-93.5 % (README: precision 0.941 against 0.811 on held-out
+    objects)."""
+    from graspapp.data.sampling import region_labels
+    from graspapp.generators.learned import TASKS
+    clouds, _ = box
+    mesh = trimesh.creation.box((0.05, 0.04, 0.08))
+    for i, task in enumerate(TASKS):
+        gen = make_generator("graspldm", GRIPPER, task=task)
+        share = np.mean([(region_labels(gen.generate(c, 50, seed=0).poses, mesh) == i).mean() for c in clouds])
+        assert share >= 0.9, f"{task}: {share:.2f} of the grasps in the requested region"
