@@ -91,6 +91,8 @@ class LatentGraspGenerator(GraspGenerator):
         self.model_gripper = load_gripper(MODEL_GRIPPER)
         self.denoiser, card = load_models(self.run, "task" if task else "ddm") if diffusion else (None, {})
         guided = task is not None and card.get("config", {}).get("task_dropout", 0.0) > 0
+        if guidance is not None and not (np.isfinite(guidance) and guidance >= 0):
+            raise InputError(f"guidance must be a number >= 0 (1: none), got {guidance}")
         if guidance is not None and guidance != 1.0 and not guided:
             raise InputError("guidance needs a task model trained with task_dropout > 0 (and a task); "
                              "retrain it with `graspapp train task --set task_dropout=0.1` or drop guidance")
