@@ -68,3 +68,22 @@ def test_shipped_task_model_puts_grasps_in_the_requested_region(box):
         gen = make_generator("graspldm", GRIPPER, task=task)
         share = np.mean([(region_labels(gen.generate(c, 50, seed=0).poses, mesh) == i).mean() for c in clouds])
         assert share >= 0.9, f"{task}: {share:.2f} of the grasps in the requested region"
+
+
+def test_task_sampling_on_a_camera_frame_cloud_uses_the_cameras_up(box):
+    """The same grasps whether the cloud comes in the upright object frame or in a tilted
+    camera frame with the observation's camera pose; without that pose it is refused."""
+    from scipy.spatial.transform import Rotation
+
+    from graspapp.errors import InputError
+    from graspapp.types import CameraIntrinsics, Observation
+    cloud = box[0][0]
+    T_wc = np.eye(4)
+    T_wc[:3, :3] = Rotation.from_euler("xyz", [2.2, -0.4, 0.9]).as_matrix()
+    obs = Observation(np.ones((4, 4), np.float32), np.ones((4, 4), bool), CameraIntrinsics(2, 2, 2, 2, 4, 4), T_wc)
+    in_cam = PointCloud(cloud.points @ T_wc[:3, :3], "camera")
+    gen = make_generator("graspldm", GRIPPER, task="top", steps=20)
+    upright = gen.generate(cloud, 20, seed=1).poses
+    assert np.allclose(T_wc @ gen.generate(in_cam, 20, seed=1, observation=obs).poses, upright, atol=1e-4)
+    with pytest.raises(InputError, match="which way is up"):
+        gen.generate(in_cam, 20, seed=1)

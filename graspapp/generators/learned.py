@@ -102,7 +102,15 @@ class LatentGraspGenerator(GraspGenerator):
                  observation: Observation | None = None) -> GraspSet:
         from graspapp.models.graspldm import ddim_sample, sample_latents
 
-        pts = _subsample(cloud, self.num_points, seed)
+        # Regions (top / body / bottom) are along +z of the frame the model sees, so a
+        # camera-frame cloud is turned upright with the observation's camera orientation.
+        R_up = np.eye(3)
+        if self.task is not None and cloud.frame == "camera":
+            if observation is None:
+                raise InputError("task-conditioned grasps need to know which way is up: pass the observation "
+                                 "(its camera pose) or give the cloud in a z-up frame")
+            R_up = observation.T_world_cam[:3, :3]
+        pts = _subsample(cloud, self.num_points, seed) @ R_up.T
         centroid = pts.mean(axis=0)
         g = torch.Generator().manual_seed(seed)
         with torch.no_grad():
@@ -118,6 +126,7 @@ class LatentGraspGenerator(GraspGenerator):
                                    guidance=self.guidance)
             v, width = self.vae.decode(z, shape)
         poses = decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin)
+        poses[:, :3] = np.einsum("ji,njk->nik", R_up, poses[:, :3])  # back to the cloud's frame
         widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)
         return GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
 
