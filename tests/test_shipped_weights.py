@@ -39,8 +39,8 @@ def test_the_default_weights_are_shipped_with_cards():
 @pytest.mark.parametrize("sampler", ["ddim", "dpmsolver++"])
 def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, sampler):
     """Bars set below what the shipped weights measure (README): an untrained model holds
-    none of these grasps; ours hold 42-70 % per view, and the classifier scores the holds
-    higher (0.75 against 0.65 over these four views)."""
+    none of these grasps; ours hold 32-66 % per view, and the classifier scores the holds
+    higher (0.77 against 0.64-0.65 over these four views)."""
     clouds, tester = box
     gen, ranker = make_generator("graspldm", GRIPPER, sampler=sampler), make_ranker("classifier", GRIPPER)
     ok, scores = [], []
@@ -57,9 +57,9 @@ def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, 
 
 
 def test_shipped_task_model_puts_grasps_in_the_requested_region(box):
-    """Classifier-free guidance (w = 2) puts 97.5-100 % of the grasps where asked on the upright
-    box, without guidance 82.5-93.5 % (README: precision 0.941 against 0.811 on held-out
-    objects)."""
+    """Classifier-free guidance (w = 2) puts 97-100 % of the grasps where asked on the upright
+    box, without guidance 79.5-98 % (README: precision 0.960 with guidance on held-out
+    objects; 0.941 against 0.811 on the previous model)."""
     from graspapp.data.sampling import region_labels
     from graspapp.generators.learned import TASKS
     clouds, _ = box
