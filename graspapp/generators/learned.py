@@ -126,9 +126,11 @@ class LatentGraspGenerator(GraspGenerator):
                                    guidance=self.guidance)
             v, width = self.vae.decode(z, shape)
         poses = decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin)
-        poses[:, :3] = np.einsum("ji,njk->nik", R_up, poses[:, :3])  # back to the cloud's frame
         widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)
-        return GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
+        T_cloud_up = np.eye(4)
+        T_cloud_up[:3, :3] = R_up.T
+        grasps = GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
+        return grasps.transformed(T_cloud_up, cloud.frame)
 
 
 class ClassifierRanker(GraspRanker):

@@ -209,14 +209,15 @@ def build_latent_cache(vae: GraspVAE, ds: GraspDataset, clouds: int, grasps: int
     return {k: torch.stack(v).contiguous() for k, v in out.items()}
 
 
-def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, with_task: bool,
-                  task_dropout: float = 0.0) -> dict:
+def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, task_dropout: float | None = None) -> dict:
+    """n cached latents; with their regions (a share ``task_dropout`` set to -1, "no task")
+    unless ``task_dropout`` is None."""
     g = torch.Generator().manual_seed(int(np.random.default_rng([seed, rank, step]).integers(2**62)))
     M, G = cache["mu"].shape[:2]
     m = torch.randint(0, M, (n,), generator=g)
     j = torch.randint(0, G, (n,), generator=g)
     batch = {"shape": cache["shape"][m], "mu": cache["mu"][m, j], "logvar": cache["logvar"][m, j]}
-    if with_task:
+    if task_dropout is not None:
         task = cache["task"][m, j].long()
         batch["task"] = torch.where(torch.rand(n, generator=g) < task_dropout, -1, task)
     return batch
@@ -339,10 +340,9 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         den = LatentDenoiser(mcfg, num_tasks=NUM_TASKS if stage == "task" else 0)
         den.shape_mean.copy_(cache["shape"].mean(0))
         den.shape_std.copy_(cache["shape"].std(0).clamp_min(1e-6))
-        task = stage == "task"
+        dropout = cfg.task_dropout if stage == "task" else None
         return fit(DDMObjective(den, cfg.ddm_latents),
-                   lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, task, cfg.task_dropout if task else 0.0),
-                   run, stage, meta=meta, **common)
+                   lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, dropout), run, stage, meta=meta, **common)
 
     from graspapp.robots import load_gripper
     ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
