@@ -103,16 +103,29 @@ def _to_mesh_frame(poses: np.ndarray, R: np.ndarray) -> np.ndarray:
 _CACHE: dict = {}
 
 
+def generator_options(spec: str) -> tuple[str, dict]:
+    """``name[:sampler][@guidance]`` (e.g. ``graspldm:ddim@1``: DDIM without guidance) ->
+    (name, make_generator options)."""
+    spec, _, w = spec.partition("@")
+    name, _, sampler = spec.partition(":")
+    opts = {"sampler": sampler} if sampler else {}
+    if w:
+        try:
+            opts["guidance"] = float(w)
+        except ValueError:
+            raise InputError(f"'{w}' in '{spec}@{w}' is not a guidance scale; write e.g. graspldm:ddim@2") from None
+    return name, opts
+
+
 def _generator(spec: str, weights: str):
-    if spec not in _CACHE:
+    if (spec, weights) not in _CACHE:
         from graspapp.generators import make_generator
         from graspapp.robots import load_gripper
-        name, _, sampler = spec.partition(":")
-        opts = {"weights": weights} if name in ("graspldm", "graspvae") else {}
-        if sampler:
-            opts["sampler"] = sampler
-        _CACHE[spec] = make_generator(name, gripper=load_gripper("franka_hand"), **opts)
-    return _CACHE[spec]
+        name, opts = generator_options(spec)
+        if name in ("graspldm", "graspvae"):
+            opts["weights"] = weights
+        _CACHE[spec, weights] = make_generator(name, gripper=load_gripper("franka_hand"), **opts)
+    return _CACHE[spec, weights]
 
 
 def _object_success(args) -> dict:

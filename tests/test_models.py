@@ -125,3 +125,20 @@ def test_classifier_free_guidance_mixes_the_task_and_unconditional_predictions()
         assert not torch.allclose(cond, uncond)
         assert torch.allclose(guided_eps(den, z, t, shape, task, 1.0), cond)
         assert torch.allclose(guided_eps(den, z, t, shape, task, 3.0), uncond + 3.0 * (cond - uncond), atol=1e-6)
+
+
+def test_shape_guidance_mixes_the_shape_and_mean_shape_predictions():
+    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, guided_eps
+    torch.manual_seed(0)
+    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1), cond_dim=16).eval()
+    den.shape_mean.normal_()
+    z, t, shape = torch.randn(5, 4), torch.randint(0, 1000, (5,)), torch.randn(5, 8)
+    drop = torch.ones(5, dtype=torch.bool)
+    with torch.no_grad():
+        cond, uncond = den(z, t, shape), den(z, t, shape, drop_shape=drop)
+        # without its shape every row sees the mean training shape
+        assert torch.allclose(uncond, den(z, t, den.shape_mean.expand(5, -1)), atol=1e-6)
+        assert torch.allclose(uncond, den(z, t, torch.randn(5, 8), drop_shape=drop))
+        assert not torch.allclose(cond, uncond)
+        assert torch.allclose(guided_eps(den, z, t, shape, None, 1.0), cond)
+        assert torch.allclose(guided_eps(den, z, t, shape, None, 2.0), uncond + 2.0 * (cond - uncond), atol=1e-6)

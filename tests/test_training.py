@@ -144,8 +144,29 @@ def test_missing_weights_and_bad_options_are_one_line_errors(run):
         make_generator("graspldm", g, weights="/nonexistent")
     with pytest.raises(InputError, match="unknown sampler"):
         make_generator("graspldm", g, weights=str(run), sampler="euler")
-    with pytest.raises(InputError, match="guidance needs a task model"):
-        make_generator("graspldm", g, weights=str(run), guidance=2.0)
+    with pytest.raises(InputError, match="guidance must be a number"):
+        make_generator("graspldm", g, weights=str(run), guidance=-1.0)
+
+
+def test_shape_guidance_is_the_default_only_where_the_ddm_learnt_it(run, tmp_path):
+    import shutil
+
+    from graspapp.errors import InputError
+    from graspapp.generators import make_generator
+    from graspapp.generators.learned import SHAPE_GUIDANCE
+    from graspapp.robots import load_gripper
+    g = load_gripper("franka_hand")
+    assert json.loads((run / "ddm.json").read_text())["config"]["shape_dropout"] == 0.1
+    assert make_generator("graspldm", g, weights=str(run)).guidance == SHAPE_GUIDANCE
+    assert make_generator("graspldm", g, weights=str(run), guidance=1.0).guidance == 1.0
+    for f in ("vae.json", "vae.safetensors", "ddm.safetensors"):
+        shutil.copy(run / f, tmp_path / f)
+    card = json.loads((run / "ddm.json").read_text())
+    card["config"]["shape_dropout"] = 0.0
+    (tmp_path / "ddm.json").write_text(json.dumps(card))
+    assert make_generator("graspldm", g, weights=str(tmp_path)).guidance == 1.0
+    with pytest.raises(InputError, match="guidance needs a ddm model trained with shape_dropout"):
+        make_generator("graspldm", g, weights=str(tmp_path), guidance=2.0)
 
 
 def test_single_view_without_renders_is_refused(tmp_path):

@@ -39,7 +39,7 @@ def add_parser(sub) -> None:
     s.add_argument("--repeats", type=int, default=5)
     s.add_argument("--threads", type=int, default=1)
     s.add_argument("--samplers", default="graspvae,ddpm,ddim,dpmsolver++,unipc",
-                   help="comma list (graspvae = no diffusion)")
+                   help="comma list of sampler[@guidance] (graspvae = no diffusion; ddim@1: without guidance)")
     s.add_argument("--success", type=Path, default=None, help="an eval success summary.json for the success column")
     s.add_argument("--out", type=Path, default=None, help="folder for summary.json")
     s.set_defaults(func=run_sampling)
@@ -80,6 +80,7 @@ def run_pipeline(args) -> int:
 
 def run_sampling(args) -> int:
 
+    from graspapp.evaluation import generator_options
     from graspapp.generators import make_generator
     from graspapp.robots import load_gripper
     from graspapp.types import PointCloud
@@ -93,9 +94,8 @@ def run_sampling(args) -> int:
     success = json.loads(args.success.read_text())["generators"] if args.success else {}
     rows = []
     for name in args.samplers.split(","):
-        opts = {"weights": args.weights, "threads": args.threads}
-        gen = make_generator("graspvae", gripper, **opts) if name == "graspvae" else \
-            make_generator("graspldm", gripper, sampler=name, **opts)
+        base, opts = generator_options(name if name == "graspvae" else f"graspldm:{name}")
+        gen = make_generator(base, gripper, weights=args.weights, threads=args.threads, **opts)
         gen.generate(cloud, 10, seed=0)  # warm-up (imports, allocator)
         row = {"sampler": name}
         for n in (100, 1000):
@@ -106,15 +106,18 @@ def run_sampling(args) -> int:
                 ts.append(time.perf_counter() - t0)
             row[f"{n}_s"] = float(np.median(ts))
         spec = "graspvae" if name == "graspvae" else f"graspldm:{name}"
+        row["guidance"] = gen.guidance if base == "graspldm" else None
         row["success_median"] = success.get(spec, {}).get("median")
         rows.append(row)
         print(f"{name:12s} 100: {row['100_s'] * 1000:8.1f} ms   1000: {row['1000_s'] * 1000:8.1f} ms", flush=True)
-    print(f"\n{'sampler':12s} {'steps':>6s} {'100 grasps':>11s} {'1000 grasps':>12s} {'success':>8s}   "
+    print(f"\n{'sampler':15s} {'steps':>6s} {'guidance':>8s} {'100 grasps':>11s} {'1000 grasps':>12s} {'success':>8s}   "
           f"(median of {args.repeats}, {args.threads} thread(s), encoding included)")
     steps = {"graspvae": 0, "ddpm": 1000, "ddim": 100}
     for row in rows:
         sc = f"{row['success_median']:.3f}" if row["success_median"] is not None else "-"
-        print(f"{row['sampler']:12s} {steps.get(row['sampler'], 10):6d} {row['100_s']:10.3f}s {row['1000_s']:11.3f}s {sc:>8s}")
+        w = f"{row['guidance']:g}" if row["guidance"] is not None else "-"
+        print(f"{row['sampler']:15s} {steps.get(row['sampler'].partition('@')[0], 10):6d} {w:>8s} "
+              f"{row['100_s']:10.3f}s {row['1000_s']:11.3f}s {sc:>8s}")
     out = args.out or Path("out") / time.strftime("bench-sampling-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"weights": args.weights, "threads": args.threads,

@@ -45,6 +45,7 @@ TASKS = ("top", "body", "bottom")
 SAMPLERS = ("ddpm", "ddim", "dpmsolver++", "unipc")
 MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are for
 TASK_GUIDANCE = 2.0  # classifier-free guidance scale of task sampling (README: precision by scale)
+SHAPE_GUIDANCE = 2.0  # classifier-free guidance scale on the shape (README)
 
 
 def list_weights() -> list[str]:
@@ -90,13 +91,17 @@ class LatentGraspGenerator(GraspGenerator):
         self.vae, self.card = load_models(self.run, "vae")
         self.model_gripper = load_gripper(MODEL_GRIPPER)
         self.denoiser, card = load_models(self.run, "task" if task else "ddm") if diffusion else (None, {})
-        guided = task is not None and card.get("config", {}).get("task_dropout", 0.0) > 0
+        # classifier-free guidance on the task (task model) or on the shape (ddm), where that
+        # model also learnt the prediction without it
+        dropout = card.get("config", {}).get("task_dropout" if task else "shape_dropout", 0.0)
         if guidance is not None and not (np.isfinite(guidance) and guidance >= 0):
             raise InputError(f"guidance must be a number >= 0 (1: none), got {guidance}")
-        if guidance is not None and guidance != 1.0 and not guided:
-            raise InputError("guidance needs a task model trained with task_dropout > 0 (and a task); "
-                             "retrain it with `graspapp train task --set task_dropout=0.1` or drop guidance")
-        self.guidance = guidance if guidance is not None else (TASK_GUIDANCE if guided else 1.0)
+        if guidance is not None and guidance != 1.0 and not dropout > 0:
+            key, stage = ("task_dropout", "task") if task else ("shape_dropout", "ddm")
+            raise InputError(f"guidance needs a {stage} model trained with {key} > 0; retrain it with "
+                             f"`graspapp train {stage} --set {key}=0.1` or drop guidance")
+        default = TASK_GUIDANCE if task else SHAPE_GUIDANCE
+        self.guidance = guidance if guidance is not None else (default if dropout > 0 else 1.0)
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
                  observation: Observation | None = None) -> GraspSet:

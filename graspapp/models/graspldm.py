@@ -127,10 +127,14 @@ class LatentDenoiser(nn.Module):
             raise ConfigError(f"model.denoiser must be 'mlp' or 'resnet1d', got '{cfg.denoiser}'")
 
     def forward(self, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
-                task: torch.Tensor | None = None) -> torch.Tensor:
-        """Predicted noise for latents z (B, L) at integer timesteps t (B,); a task index of -1
-        means "no task" (the unconditional branch of classifier-free guidance)."""
-        cond = self.time(t.float() / self.cfg.timesteps) + self.shape((shape - self.shape_mean) / self.shape_std)
+                task: torch.Tensor | None = None, drop_shape: torch.Tensor | None = None) -> torch.Tensor:
+        """Predicted noise for latents z (B, L) at integer timesteps t (B,). The unconditional
+        branches of classifier-free guidance: a task index of -1 means "no task", and rows
+        where ``drop_shape`` (B,) is True see the mean training shape instead of their own."""
+        s = (shape - self.shape_mean) / self.shape_std
+        if drop_shape is not None:
+            s = s * ~drop_shape[:, None]
+        cond = self.time(t.float() / self.cfg.timesteps) + self.shape(s)
         if self.task is not None and task is not None:
             cond = cond + self.task(task.clamp(min=0)) * (task >= 0)[:, None]
         return self.net(z, cond)
@@ -138,12 +142,18 @@ class LatentDenoiser(nn.Module):
 
 def guided_eps(denoiser: LatentDenoiser, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
                task: torch.Tensor | None, guidance: float = 1.0) -> torch.Tensor:
-    """Noise prediction with classifier-free guidance: eps_u + w (eps_task - eps_u), both
-    branches in one batch; w = 1 (or no task) is the plain conditional prediction."""
-    if task is None or guidance == 1.0:
+    """Noise prediction with classifier-free guidance: eps_u + w (eps_c - eps_u), both branches
+    in one batch; the unconditional branch drops the task when there is one, else the shape.
+    w = 1 is the plain conditional prediction."""
+    if guidance == 1.0:
         return denoiser(z, t, shape, task)
-    both = denoiser(torch.cat([z, z]), torch.cat([t, t]), torch.cat([shape, shape]),
-                    torch.cat([task, torch.full_like(task, -1)]))
+    n = len(z)
+    if task is not None:
+        both = denoiser(torch.cat([z, z]), torch.cat([t, t]), torch.cat([shape, shape]),
+                        torch.cat([task, torch.full_like(task, -1)]))
+    else:
+        drop = torch.arange(2 * n, device=z.device) >= n
+        both = denoiser(torch.cat([z, z]), torch.cat([t, t]), torch.cat([shape, shape]), drop_shape=drop)
     cond, uncond = both.chunk(2)
     return uncond + guidance * (cond - uncond)
 
@@ -168,7 +178,8 @@ def make_scheduler(name: str, cfg: GraspLDMConfig):
 
 
 def diffusion_loss(denoiser: LatentDenoiser, z0: torch.Tensor, shape: torch.Tensor,
-                   generator: torch.Generator | None = None, task: torch.Tensor | None = None) -> torch.Tensor:
+                   generator: torch.Generator | None = None, task: torch.Tensor | None = None,
+                   drop_shape: torch.Tensor | None = None) -> torch.Tensor:
     """The DDPM epsilon-prediction L2 loss on latents z0 (B, L) (forward process as
     diffusers' ``add_noise``: z_t = sqrt(ab_t) z0 + sqrt(1 - ab_t) eps)."""
     ab = alphas_cumprod(denoiser.cfg).float().to(z0.device)
@@ -176,7 +187,7 @@ def diffusion_loss(denoiser: LatentDenoiser, z0: torch.Tensor, shape: torch.Tens
     noise = torch.randn(z0.shape, generator=generator).to(z0.device)
     a = ab[t][:, None]
     zt = a.sqrt() * z0 + (1 - a).sqrt() * noise
-    return nn.functional.mse_loss(denoiser(zt, t, shape, task), noise)
+    return nn.functional.mse_loss(denoiser(zt, t, shape, task, drop_shape), noise)
 
 
 @lru_cache(maxsize=8)

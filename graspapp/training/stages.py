@@ -86,6 +86,7 @@ class TrainConfig:
     generated_grasps: int = 0       # classifier: grasps per view from this run's own GraspLDM, physics-labelled (0: off)
     generated_fraction: float = 0.25  # classifier: share of each cloud's grasps taken from those
     task_dropout: float = 0.1       # task model: share of latents trained without their region (classifier-free guidance)
+    shape_dropout: float = 0.1      # ddm: share of latents trained without their shape (classifier-free guidance)
     vae: StageConfig = field(default_factory=lambda: StageConfig(steps=3000))
     ddm: StageConfig = field(default_factory=lambda: StageConfig(steps=6000, batch=512, ema=0.999))
     task: StageConfig = field(default_factory=lambda: StageConfig(steps=4000, batch=512, ema=0.999))
@@ -135,7 +136,7 @@ class DDMObjective(nn.Module):
         z = batch["mu"]
         if self.latents == "sample":
             z = z + (0.5 * batch["logvar"]).exp() * torch.randn_like(z)
-        loss = diffusion_loss(self.model, z, batch["shape"], task=batch.get("task"))
+        loss = diffusion_loss(self.model, z, batch["shape"], task=batch.get("task"), drop_shape=batch.get("drop_shape"))
         return loss, {}
 
 
@@ -209,9 +210,10 @@ def build_latent_cache(vae: GraspVAE, ds: GraspDataset, clouds: int, grasps: int
     return {k: torch.stack(v).contiguous() for k, v in out.items()}
 
 
-def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, task_dropout: float | None = None) -> dict:
+def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, task_dropout: float | None = None,
+                  shape_dropout: float = 0.0) -> dict:
     """n cached latents; with their regions (a share ``task_dropout`` set to -1, "no task")
-    unless ``task_dropout`` is None."""
+    unless ``task_dropout`` is None; a share ``shape_dropout`` flagged to train without their shape."""
     g = torch.Generator().manual_seed(int(np.random.default_rng([seed, rank, step]).integers(2**62)))
     M, G = cache["mu"].shape[:2]
     m = torch.randint(0, M, (n,), generator=g)
@@ -220,6 +222,8 @@ def _latent_batch(cache: dict, step: int, rank: int, seed: int, n: int, task_dro
     if task_dropout is not None:
         task = cache["task"][m, j].long()
         batch["task"] = torch.where(torch.rand(n, generator=g) < task_dropout, -1, task)
+    if shape_dropout > 0:
+        batch["drop_shape"] = torch.rand(n, generator=g) < shape_dropout
     return batch
 
 
@@ -340,9 +344,10 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         den = LatentDenoiser(mcfg, num_tasks=NUM_TASKS if stage == "task" else 0)
         den.shape_mean.copy_(cache["shape"].mean(0))
         den.shape_std.copy_(cache["shape"].std(0).clamp_min(1e-6))
-        dropout = cfg.task_dropout if stage == "task" else None
+        task_dropout, shape_dropout = (cfg.task_dropout, 0.0) if stage == "task" else (None, cfg.shape_dropout)
         return fit(DDMObjective(den, cfg.ddm_latents),
-                   lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, dropout), run, stage, meta=meta, **common)
+                   lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, task_dropout, shape_dropout),
+                   run, stage, meta=meta, **common)
 
     from graspapp.robots import load_gripper
     ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
