@@ -142,3 +142,20 @@ def test_shape_guidance_mixes_the_shape_and_mean_shape_predictions():
         assert not torch.allclose(cond, uncond)
         assert torch.allclose(guided_eps(den, z, t, shape, None, 1.0), cond)
         assert torch.allclose(guided_eps(den, z, t, shape, None, 2.0), uncond + 2.0 * (cond - uncond), atol=1e-6)
+
+
+def test_one_condition_row_broadcasts_over_the_samples():
+    """The samplers run the conditioning path once when all samples share one cloud."""
+    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, _shared_condition, guided_eps
+    torch.manual_seed(0)
+    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1),
+                         cond_dim=16, num_tasks=3).eval()
+    z, shape, task = torch.randn(7, 4), torch.randn(1, 8).expand(7, -1), torch.full((7,), 2)
+    one_shape, one_task = _shared_condition(shape, task)
+    assert one_shape.shape == (1, 8) and one_task.tolist() == [2]
+    assert _shared_condition(torch.randn(7, 8), task)[0].shape == (7, 8)
+    with torch.no_grad():
+        for w in (1.0, 2.5):
+            for tk, otk in ((None, None), (task, one_task)):
+                full = guided_eps(den, z, torch.full((7,), 500), shape, tk, w)
+                assert torch.allclose(guided_eps(den, z, torch.full((1,), 500), one_shape, otk, w), full, atol=1e-6)

@@ -11,10 +11,13 @@
   does not need (the classifier scores grasps).
 - ``LatentDenoiser``: epsilon prediction on grasp latents, conditioned on diffusion time
   (random Fourier features) plus the projected shape latent, FiLM in every block. The
-  default backbone is a residual MLP (0.4 M parameters), because the latent is 4-16
+  default backbone is a residual MLP (0.23 M parameters), because the latent is 4-16
   dimensional; ``denoiser = "resnet1d"`` builds the authors' ResNet1D (32-256) instead.
 - Samplers are diffusers' schedulers on the same network: ``ddpm`` (1000 steps), ``ddim``,
   ``dpmsolver++`` and ``unipc`` (few-step solvers); all use the training noise schedule.
+- Classifier-free guidance (``guided_eps``): a denoiser trained with some latents stripped of
+  their shape (they see the mean training shape) or of their task predicts both branches, and
+  sampling mixes them, eps_u + w (eps_c - eps_u).
 
 Example::
 
@@ -48,7 +51,7 @@ class GraspLDMConfig:
     vae_channels: tuple[int, ...] = (32, 64, 128, 256)  # resnet1d (the authors')
     vae_length: int = 16                            # resnet1d
     denoiser: str = "mlp"                           # "mlp" (FiLMResMLP) or "resnet1d" (the authors')
-    denoiser_width: int = 192
+    denoiser_width: int = 128
     denoiser_blocks: int = 3
     denoiser_channels: tuple[int, ...] = (32, 64, 128, 256)  # resnet1d only
     pvcnn_channels: tuple[int, ...] = (32, 64)      # the authors': 48, 96
@@ -142,20 +145,26 @@ class LatentDenoiser(nn.Module):
 
 def guided_eps(denoiser: LatentDenoiser, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
                task: torch.Tensor | None, guidance: float = 1.0) -> torch.Tensor:
-    """Noise prediction with classifier-free guidance: eps_u + w (eps_c - eps_u), both branches
-    in one batch; the unconditional branch drops the task when there is one, else the shape.
-    w = 1 is the plain conditional prediction."""
+    """Noise prediction with classifier-free guidance: eps_u + w (eps_c - eps_u), where the
+    unconditional branch drops the task when there is one, else the shape. w = 1 is the plain
+    conditional prediction. t, shape and task may have one row for all of z (broadcast)."""
+    cond = denoiser(z, t, shape, task)
     if guidance == 1.0:
-        return denoiser(z, t, shape, task)
-    n = len(z)
+        return cond
     if task is not None:
-        both = denoiser(torch.cat([z, z]), torch.cat([t, t]), torch.cat([shape, shape]),
-                        torch.cat([task, torch.full_like(task, -1)]))
+        uncond = denoiser(z, t, shape, torch.full_like(task, -1))
     else:
-        drop = torch.arange(2 * n, device=z.device) >= n
-        both = denoiser(torch.cat([z, z]), torch.cat([t, t]), torch.cat([shape, shape]), drop_shape=drop)
-    cond, uncond = both.chunk(2)
+        uncond = denoiser(z, t, shape, drop_shape=torch.ones(len(shape), dtype=torch.bool, device=z.device))
     return uncond + guidance * (cond - uncond)
+
+
+def _shared_condition(shape: torch.Tensor, task: torch.Tensor | None):
+    """One row of (shape, task) when every sample has the same (one cloud: the generator's
+    case), so the time, shape and FiLM projections run once per step instead of once per
+    sample (about 40 % of the denoiser's cost); the rows as given otherwise."""
+    if len(shape) > 1 and bool((shape == shape[:1]).all()) and (task is None or bool((task == task[:1]).all())):
+        return shape[:1], None if task is None else task[:1]
+    return shape, task
 
 
 def make_scheduler(name: str, cfg: GraspLDMConfig):
@@ -208,10 +217,11 @@ def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
     ts = list(range(0, cfg.timesteps, cfg.timesteps // steps))[::-1]
     z = torch.randn((len(shape), cfg.latent_dim), generator=generator).to(shape.device)
     ab = ab.to(shape.device)
+    shape, task = _shared_condition(shape, task)
     for i, t in enumerate(ts):
         a_t = ab[t]
         a_prev = ab[ts[i + 1]] if i + 1 < len(ts) else torch.ones((), device=z.device)
-        eps = guided_eps(denoiser, z, torch.full((len(z),), t, device=z.device), shape, task, guidance)
+        eps = guided_eps(denoiser, z, torch.full((len(shape),), t, device=z.device), shape, task, guidance)
         x0 = (z - (1 - a_t).sqrt() * eps) / a_t.sqrt()
         z = a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps
     return z
@@ -226,8 +236,9 @@ def sample_latents(denoiser: LatentDenoiser, shape: torch.Tensor, sampler: str =
     steps = steps or {"ddpm": denoiser.cfg.timesteps, "ddim": 100}.get(sampler, 10)
     sched.set_timesteps(steps)
     z = torch.randn((len(shape), denoiser.cfg.latent_dim), generator=generator).to(shape.device)
+    shape, task = _shared_condition(shape, task)
     for t in sched.timesteps:
-        eps = guided_eps(denoiser, z, t.expand(len(z)), shape, task, guidance)
+        eps = guided_eps(denoiser, z, t.expand(len(shape)), shape, task, guidance)
         kwargs = {"generator": generator} if sampler in ("ddpm", "ddim") else {}
         z = sched.step(eps, t, z, **kwargs).prev_sample
     return z
