@@ -144,6 +144,20 @@ def test_shape_guidance_mixes_the_shape_and_mean_shape_predictions():
         assert torch.allclose(guided_eps(den, z, t, shape, None, 2.0), uncond + 2.0 * (cond - uncond), atol=1e-6)
 
 
+def test_guidance_applies_only_below_guidance_t_max():
+    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, ddim_sample
+    torch.manual_seed(0)
+    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1), cond_dim=16).eval()
+    torch.nn.init.normal_(den.shape.weight)
+    shape = torch.randn(1, 8).expand(6, -1)
+    run = lambda **kw: ddim_sample(den, shape, 20, generator=torch.Generator().manual_seed(1), **kw)  # noqa: E731
+    plain, guided = run(), run(guidance=3.0)
+    assert torch.allclose(run(guidance=3.0, guidance_t_max=1000), guided)
+    assert torch.allclose(run(guidance=3.0, guidance_t_max=0), plain)
+    part = run(guidance=3.0, guidance_t_max=500)
+    assert not torch.allclose(part, plain) and not torch.allclose(part, guided)
+
+
 def test_one_condition_row_broadcasts_over_the_samples():
     """The samplers run the conditioning path once when all samples share one cloud."""
     from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, _shared_condition, guided_eps

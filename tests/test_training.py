@@ -159,6 +159,10 @@ def test_shape_guidance_is_the_default_only_where_the_ddm_learnt_it(run, tmp_pat
     assert json.loads((run / "ddm.json").read_text())["config"]["shape_dropout"] == 0.1
     assert make_generator("graspldm", g, weights=str(run)).guidance == SHAPE_GUIDANCE
     assert make_generator("graspldm", g, weights=str(run), guidance=1.0).guidance == 1.0
+    assert make_generator("graspldm", g, weights=str(run)).guidance_t_max == 300
+    assert make_generator("graspldm", g, weights=str(run), task="top").guidance_t_max is None
+    with pytest.raises(InputError, match="guidance_t_max must be a positive whole number"):
+        make_generator("graspldm", g, weights=str(run), guidance_t_max=0.5)
     for f in ("vae.json", "vae.safetensors", "ddm.safetensors"):
         shutil.copy(run / f, tmp_path / f)
     card = json.loads((run / "ddm.json").read_text())

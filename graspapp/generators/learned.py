@@ -12,9 +12,12 @@ in the cloud's frame for the Franka hand (ACRONYM convention), with the decoder'
 Samplers (``sampler`` option, all on the same denoiser): ``ddpm`` (1000 steps), ``ddim``
 (100 steps, graspapp's own loop: equal to diffusers' DDIM and ~6x cheaper per step here),
 ``dpmsolver++`` and ``unipc`` (10 steps, diffusers). ``task`` = top / body / bottom uses the
-task-conditioned denoiser, with classifier-free guidance of scale ``guidance`` when that model
-learnt the unconditional prediction too (card ``task_dropout`` > 0; default
-``TASK_GUIDANCE``); each step then costs two network evaluations.
+task-conditioned denoiser. Classifier-free guidance of scale ``guidance`` mixes in the
+prediction without the shape (ddm, card ``shape_dropout`` > 0; default ``SHAPE_GUIDANCE``) or
+without the task (task model, card ``task_dropout`` > 0; default ``TASK_GUIDANCE``) where the
+model learnt it; each guided step costs two network evaluations. Shape guidance applies on the
+low-noise timesteps t < ``guidance_t_max`` only (default ``SHAPE_GUIDANCE_T_MAX``), task
+guidance on all.
 
 Example::
 
@@ -46,6 +49,7 @@ SAMPLERS = ("ddpm", "ddim", "dpmsolver++", "unipc")
 MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are for
 TASK_GUIDANCE = 2.0  # classifier-free guidance scale of task sampling (README: precision by scale)
 SHAPE_GUIDANCE = 2.0  # classifier-free guidance scale on the shape (README)
+SHAPE_GUIDANCE_T_MAX = 300  # ... applied on timesteps t < 300 only: as good as all 1000, at 30 % of the cost
 
 
 def list_weights() -> list[str]:
@@ -79,7 +83,7 @@ class LatentGraspGenerator(GraspGenerator):
 
     def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim",
                  steps: int | None = None, task: str | None = None, num_points: int = 1024, threads: int = 1,
-                 diffusion: bool = True, guidance: float | None = None):
+                 diffusion: bool = True, guidance: float | None = None, guidance_t_max: int | None = None):
         if sampler not in SAMPLERS:
             raise InputError(f"unknown sampler '{sampler}'; choose one of {', '.join(SAMPLERS)}")
         if task is not None and task not in TASKS:
@@ -102,6 +106,9 @@ class LatentGraspGenerator(GraspGenerator):
                              f"`graspapp train {stage} --set {key}=0.1` or drop guidance")
         default = TASK_GUIDANCE if task else SHAPE_GUIDANCE
         self.guidance = guidance if guidance is not None else (default if dropout > 0 else 1.0)
+        if guidance_t_max is not None and not (isinstance(guidance_t_max, int) and guidance_t_max > 0):
+            raise InputError(f"guidance_t_max must be a positive whole number of timesteps, got {guidance_t_max}")
+        self.guidance_t_max = guidance_t_max if guidance_t_max is not None else (None if task else SHAPE_GUIDANCE_T_MAX)
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
                  observation: Observation | None = None) -> GraspSet:
@@ -125,10 +132,11 @@ class LatentGraspGenerator(GraspGenerator):
             if not self.diffusion:
                 z = torch.randn((num_grasps, self.vae.cfg.latent_dim), generator=g)
             elif self.sampler == "ddim":
-                z = ddim_sample(self.denoiser, shape, self.steps or 100, generator=g, task=task, guidance=self.guidance)
+                z = ddim_sample(self.denoiser, shape, self.steps or 100, generator=g, task=task, guidance=self.guidance,
+                                guidance_t_max=self.guidance_t_max)
             else:
                 z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task,
-                                   guidance=self.guidance)
+                                   guidance=self.guidance, guidance_t_max=self.guidance_t_max)
             v, width = self.vae.decode(z, shape)
         poses = decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin)
         widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)

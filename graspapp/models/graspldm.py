@@ -11,7 +11,7 @@
   does not need (the classifier scores grasps).
 - ``LatentDenoiser``: epsilon prediction on grasp latents, conditioned on diffusion time
   (random Fourier features) plus the projected shape latent, FiLM in every block. The
-  default backbone is a residual MLP (0.23 M parameters), because the latent is 4-16
+  default backbone is a residual MLP (0.4 M parameters), because the latent is 4-16
   dimensional; ``denoiser = "resnet1d"`` builds the authors' ResNet1D (32-256) instead.
 - Samplers are diffusers' schedulers on the same network: ``ddpm`` (1000 steps), ``ddim``,
   ``dpmsolver++`` and ``unipc`` (few-step solvers); all use the training noise schedule.
@@ -51,7 +51,7 @@ class GraspLDMConfig:
     vae_channels: tuple[int, ...] = (32, 64, 128, 256)  # resnet1d (the authors')
     vae_length: int = 16                            # resnet1d
     denoiser: str = "mlp"                           # "mlp" (FiLMResMLP) or "resnet1d" (the authors')
-    denoiser_width: int = 128
+    denoiser_width: int = 192
     denoiser_blocks: int = 3
     denoiser_channels: tuple[int, ...] = (32, 64, 128, 256)  # resnet1d only
     pvcnn_channels: tuple[int, ...] = (32, 64)      # the authors': 48, 96
@@ -145,16 +145,19 @@ class LatentDenoiser(nn.Module):
 
 def guided_eps(denoiser: LatentDenoiser, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
                task: torch.Tensor | None, guidance: float = 1.0) -> torch.Tensor:
-    """Noise prediction with classifier-free guidance: eps_u + w (eps_c - eps_u), where the
-    unconditional branch drops the task when there is one, else the shape. w = 1 is the plain
-    conditional prediction. t, shape and task may have one row for all of z (broadcast)."""
-    cond = denoiser(z, t, shape, task)
+    """Noise prediction with classifier-free guidance: eps_u + w (eps_c - eps_u), both branches
+    in one batch, where the unconditional branch drops the task when there is one, else the
+    shape. w = 1 is the plain conditional prediction. t, shape and task may have one row for
+    all of z (then the two branches are two groups of rows, one condition each)."""
     if guidance == 1.0:
-        return cond
+        return denoiser(z, t, shape, task)
+    two = lambda x: torch.cat([x, x])  # noqa: E731
     if task is not None:
-        uncond = denoiser(z, t, shape, torch.full_like(task, -1))
+        both = denoiser(two(z), two(t), two(shape), torch.cat([task, torch.full_like(task, -1)]))
     else:
-        uncond = denoiser(z, t, shape, drop_shape=torch.ones(len(shape), dtype=torch.bool, device=z.device))
+        drop = torch.arange(2 * len(shape), device=z.device) >= len(shape)
+        both = denoiser(two(z), two(t), two(shape), drop_shape=drop)
+    cond, uncond = both.chunk(2)
     return uncond + guidance * (cond - uncond)
 
 
@@ -208,7 +211,7 @@ def alphas_cumprod(cfg: GraspLDMConfig) -> torch.Tensor:
 @torch.no_grad()
 def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
                 generator: torch.Generator | None = None, task: torch.Tensor | None = None,
-                guidance: float = 1.0) -> torch.Tensor:
+                guidance: float = 1.0, guidance_t_max: int | None = None) -> torch.Tensor:
     """Deterministic DDIM (eta = 0) with diffusers' "leading" timesteps, written out because
     diffusers' DDIM step costs ~19 ms of overhead per step on this CPU against 3 ms for the
     network itself; equal to ``sample_latents(..., "ddim")`` to float precision (tested)."""
@@ -221,7 +224,8 @@ def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
     for i, t in enumerate(ts):
         a_t = ab[t]
         a_prev = ab[ts[i + 1]] if i + 1 < len(ts) else torch.ones((), device=z.device)
-        eps = guided_eps(denoiser, z, torch.full((len(shape),), t, device=z.device), shape, task, guidance)
+        w = guidance if guidance_t_max is None or t < guidance_t_max else 1.0
+        eps = guided_eps(denoiser, z, torch.full((len(shape),), t, device=z.device), shape, task, w)
         x0 = (z - (1 - a_t).sqrt() * eps) / a_t.sqrt()
         z = a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps
     return z
@@ -230,15 +234,18 @@ def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
 @torch.no_grad()
 def sample_latents(denoiser: LatentDenoiser, shape: torch.Tensor, sampler: str = "ddim", steps: int | None = None,
                    generator: torch.Generator | None = None, task: torch.Tensor | None = None,
-                   guidance: float = 1.0) -> torch.Tensor:
-    """Reverse diffusion from N(0, I) for each row of ``shape`` (B, D) -> latents (B, L)."""
+                   guidance: float = 1.0, guidance_t_max: int | None = None) -> torch.Tensor:
+    """Reverse diffusion from N(0, I) for each row of ``shape`` (B, D) -> latents (B, L);
+    guidance applies on the timesteps t < ``guidance_t_max`` (None: all), as in Kynkaanniemi
+    et al. 2024 ("guidance in a limited interval")."""
     sched = make_scheduler(sampler, denoiser.cfg)
     steps = steps or {"ddpm": denoiser.cfg.timesteps, "ddim": 100}.get(sampler, 10)
     sched.set_timesteps(steps)
     z = torch.randn((len(shape), denoiser.cfg.latent_dim), generator=generator).to(shape.device)
     shape, task = _shared_condition(shape, task)
     for t in sched.timesteps:
-        eps = guided_eps(denoiser, z, t.expand(len(shape)), shape, task, guidance)
+        w = guidance if guidance_t_max is None or int(t) < guidance_t_max else 1.0
+        eps = guided_eps(denoiser, z, t.expand(len(shape)), shape, task, w)
         kwargs = {"generator": generator} if sampler in ("ddpm", "ddim") else {}
         z = sched.step(eps, t, z, **kwargs).prev_sample
     return z

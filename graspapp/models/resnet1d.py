@@ -16,6 +16,12 @@ import torch
 from torch import nn
 
 
+def per_row(film: torch.Tensor, n: int) -> torch.Tensor:
+    """FiLM parameters for n rows from k conditions (k = 1 or n, or k groups of n / k
+    consecutive rows: the two branches of classifier-free guidance on one cloud)."""
+    return film if len(film) in (1, n) else film.repeat_interleave(n // len(film), dim=0)
+
+
 class FiLMBlock(nn.Module):
     def __init__(self, c_in: int, c_out: int, cond_dim: int, groups: int = 8):
         super().__init__()
@@ -28,7 +34,7 @@ class FiLMBlock(nn.Module):
         self.act = nn.SiLU()
 
     def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
-        scale, shift = self.film(cond).unsqueeze(-1).chunk(2, dim=1)
+        scale, shift = per_row(self.film(cond), len(x)).unsqueeze(-1).chunk(2, dim=1)
         h = self.act(self.norm1(self.conv1(x)) * (1 + scale) + shift)
         h = self.norm2(self.conv2(h))
         return self.act(h + self.skip(x))
@@ -72,6 +78,6 @@ class FiLMResMLP(nn.Module):
     def forward(self, x: torch.Tensor, cond: torch.Tensor) -> torch.Tensor:
         h = self.lift(x)
         for norm, film, fc in zip(self.norms, self.films, self.fcs):
-            scale, shift = film(cond).chunk(2, dim=1)
+            scale, shift = per_row(film(cond), len(h)).chunk(2, dim=1)
             h = h + fc(norm(h) * (1 + scale) + shift)
         return self.out(h)
