@@ -240,17 +240,17 @@ def emd_eval(data: Path, specs: list[str], settings: EvalSettings, objects: int 
         pos = rec.transforms[rec.success]
         rng = np.random.default_rng([settings.seed, i])
         row = {"object": h5.stem, "generators": {}}
-        for spec in specs:
-            vals = []
-            for k in range(resamples):
-                (cloud, R), = eval_clouds(mesh, settings.view, 1, rng)
+        vals = {spec: [] for spec in specs}
+        for k in range(resamples):  # the same cloud and reference grasps for every generator
+            (cloud, R), = eval_clouds(mesh, settings.view, 1, rng)
+            ref = pos[rng.choice(len(pos), min(settings.grasps, len(pos)), replace=False)]
+            for spec in specs:
                 gs = _generator(spec, settings.weights).generate(cloud, settings.grasps, seed=settings.seed * 1000 + k)
-                n = min(len(gs), len(pos))
-                if n == 0:
-                    continue
-                ref = pos[rng.choice(len(pos), n, replace=False)]
-                vals.append(se3_emd(_to_mesh_frame(gs.poses[:n], R), ref))
-            row["generators"][spec] = float(np.mean(vals)) if vals else None
+                n = min(len(gs), len(ref))
+                if n:
+                    vals[spec].append(se3_emd(_to_mesh_frame(gs.poses[:n], R), ref[:n]))
+        for spec in specs:
+            row["generators"][spec] = float(np.mean(vals[spec])) if vals[spec] else None
         rows.append(row)
         progress and progress(i + 1, len(files), row)
     summary = {"settings": settings.__dict__, "objects": len(rows), "filtered_out": dropped, "resamples": resamples,

@@ -39,8 +39,8 @@ def test_the_default_weights_are_shipped_with_cards():
 @pytest.mark.parametrize("sampler", ["ddim", "dpmsolver++"])
 def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, sampler):
     """Bars set below what the shipped weights measure (README): an untrained model holds
-    none of these grasps; ours hold 32-66 % per view, and the classifier scores the holds
-    higher (0.77 against 0.64-0.65 over these four views)."""
+    none of these grasps; ours hold 50-84 % per view (71 % over the four; 32-66 % before
+    shape guidance), and the classifier scores the holds higher (0.80 against 0.67-0.69)."""
     clouds, tester = box
     gen, ranker = make_generator("graspldm", GRIPPER, sampler=sampler), make_ranker("classifier", GRIPPER)
     ok, scores = [], []
@@ -52,7 +52,7 @@ def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, 
         ok.append([tester.test(T).success for T in gs.poses])
         scores.append(ranker.score(cloud, gs).scores)
     ok, scores = np.concatenate(ok).astype(bool), np.concatenate(scores)
-    assert ok.mean() >= 0.15, f"{sampler}: {ok.mean():.2f} of the grasps held"
+    assert ok.mean() >= 0.4, f"{sampler}: {ok.mean():.2f} of the grasps held"
     assert scores[ok].mean() > scores[~ok].mean() + 0.05, f"holds {scores[ok].mean():.3f} vs drops {scores[~ok].mean():.3f}"
 
 

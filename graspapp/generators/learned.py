@@ -48,7 +48,7 @@ TASKS = ("top", "body", "bottom")
 SAMPLERS = ("ddpm", "ddim", "dpmsolver++", "unipc")
 MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are for
 TASK_GUIDANCE = 2.0  # classifier-free guidance scale of task sampling (README: precision by scale)
-SHAPE_GUIDANCE = 2.0  # classifier-free guidance scale on the shape (README)
+SHAPE_GUIDANCE = 3.0  # classifier-free guidance scale on the shape (README: success and EMD by scale)
 SHAPE_GUIDANCE_T_MAX = 300  # ... applied on timesteps t < 300 only: as good as all 1000, at 30 % of the cost
 
 

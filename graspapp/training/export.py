@@ -15,7 +15,7 @@ from pathlib import Path
 from safetensors.torch import load_file
 
 from graspapp.errors import InputError
-from graspapp.generators.learned import WEIGHTS_DIR
+from graspapp.generators.learned import SHAPE_GUIDANCE, SHAPE_GUIDANCE_T_MAX, WEIGHTS_DIR
 
 PARTS = ("vae", "ddm", "task", "classifier")
 
@@ -42,6 +42,11 @@ def export_weights(run: Path, name: str, evals: list[Path]) -> Path:
                 f"{'train objects' if card.get('train_objects') else 'cached latents'}), {card['view']} clouds")
         final = ", ".join(f"{k} {v}" for k, v in card.get("final", {}).items() if k not in ("step", "lr"))
         lines.append(f"| {p} | {n / 1e6:.2f} M | {data} | {card['steps_done']} | {card['wall_s'] / 60:.1f} min | {final} |")
+    ddm = json.loads((run / "ddm.json").read_text()) if "ddm" in parts else {}
+    if ddm.get("config", {}).get("shape_dropout", 0.0) > 0:
+        lines += ["", f"Sampling default: classifier-free guidance on the shape, scale {SHAPE_GUIDANCE:g} on the "
+                  f"timesteps t < {SHAPE_GUIDANCE_T_MAX} (generator options `guidance`, `guidance_t_max`; "
+                  "`guidance=1` turns it off)."]
     if evals:
         lines += ["", "## Measured", ""]
         for e in evals:
