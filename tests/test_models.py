@@ -101,11 +101,17 @@ def test_vae_forward_and_safetensors_round_trip(tmp_path):
         assert torch.allclose(other.decode(mu, other.encode_shape(pts))[0], v)
 
 
+def _tiny_denoiser(num_tasks: int = 0):
+    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser
+    cfg = GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1)
+    return LatentDenoiser(cfg, cond_dim=16, num_tasks=num_tasks).eval()
+
+
 def test_hand_written_ddim_equals_diffusers_ddim():
     pytest.importorskip("diffusers")
-    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, ddim_sample, sample_latents
+    from graspapp.models.graspldm import ddim_sample, sample_latents
     torch.manual_seed(0)
-    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1), cond_dim=16).eval()
+    den = _tiny_denoiser()
     shape = torch.randn(6, 8)
     ours = ddim_sample(den, shape, steps=20, generator=torch.Generator().manual_seed(3))
     ref = sample_latents(den, shape, "ddim", steps=20, generator=torch.Generator().manual_seed(3))
@@ -113,10 +119,9 @@ def test_hand_written_ddim_equals_diffusers_ddim():
 
 
 def test_classifier_free_guidance_mixes_the_task_and_unconditional_predictions():
-    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, guided_eps
+    from graspapp.models.graspldm import guided_eps
     torch.manual_seed(0)
-    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1),
-                         cond_dim=16, num_tasks=3).eval()
+    den = _tiny_denoiser(num_tasks=3)
     torch.nn.init.normal_(den.task.weight)
     z, t, shape, task = torch.randn(5, 4), torch.randint(0, 1000, (5,)), torch.randn(5, 8), torch.tensor([0, 1, 2, 0, 1])
     with torch.no_grad():
@@ -128,9 +133,9 @@ def test_classifier_free_guidance_mixes_the_task_and_unconditional_predictions()
 
 
 def test_shape_guidance_mixes_the_shape_and_mean_shape_predictions():
-    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, guided_eps
+    from graspapp.models.graspldm import guided_eps
     torch.manual_seed(0)
-    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1), cond_dim=16).eval()
+    den = _tiny_denoiser()
     den.shape_mean.normal_()
     z, t, shape = torch.randn(5, 4), torch.randint(0, 1000, (5,)), torch.randn(5, 8)
     drop = torch.ones(5, dtype=torch.bool)
@@ -145,9 +150,9 @@ def test_shape_guidance_mixes_the_shape_and_mean_shape_predictions():
 
 
 def test_guidance_applies_only_below_guidance_t_max():
-    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, ddim_sample
+    from graspapp.models.graspldm import ddim_sample
     torch.manual_seed(0)
-    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1), cond_dim=16).eval()
+    den = _tiny_denoiser()
     torch.nn.init.normal_(den.shape.weight)
     shape = torch.randn(1, 8).expand(6, -1)
     run = lambda **kw: ddim_sample(den, shape, 20, generator=torch.Generator().manual_seed(1), **kw)  # noqa: E731
@@ -160,10 +165,9 @@ def test_guidance_applies_only_below_guidance_t_max():
 
 def test_one_condition_row_broadcasts_over_the_samples():
     """The samplers run the conditioning path once when all samples share one cloud."""
-    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, _shared_condition, guided_eps
+    from graspapp.models.graspldm import _shared_condition, guided_eps
     torch.manual_seed(0)
-    den = LatentDenoiser(GraspLDMConfig(shape_dim=8, latent_dim=4, denoiser_width=16, denoiser_blocks=1),
-                         cond_dim=16, num_tasks=3).eval()
+    den = _tiny_denoiser(num_tasks=3)
     z, shape, task = torch.randn(7, 4), torch.randn(1, 8).expand(7, -1), torch.full((7,), 2)
     one_shape, one_task = _shared_condition(shape, task)
     assert one_shape.shape == (1, 8) and one_task.tolist() == [2]
