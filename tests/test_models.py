@@ -118,8 +118,14 @@ def test_hand_written_ddim_equals_diffusers_ddim():
     assert torch.allclose(ours, ref, atol=1e-4)
 
 
-def test_classifier_free_guidance_mixes_the_task_and_unconditional_predictions():
+def _assert_guidance_mixes(den, z, t, shape, task, cond, uncond, w):
     from graspapp.models.graspldm import guided_eps
+    assert not torch.allclose(cond, uncond)
+    assert torch.allclose(guided_eps(den, z, t, shape, task, 1.0), cond)
+    assert torch.allclose(guided_eps(den, z, t, shape, task, w), uncond + w * (cond - uncond), atol=1e-6)
+
+
+def test_classifier_free_guidance_mixes_the_task_and_unconditional_predictions():
     torch.manual_seed(0)
     den = _tiny_denoiser(num_tasks=3)
     torch.nn.init.normal_(den.task.weight)
@@ -127,13 +133,10 @@ def test_classifier_free_guidance_mixes_the_task_and_unconditional_predictions()
     with torch.no_grad():
         cond, uncond = den(z, t, shape, task), den(z, t, shape, None)
         assert torch.allclose(den(z, t, shape, torch.full_like(task, -1)), uncond)   # -1: no task
-        assert not torch.allclose(cond, uncond)
-        assert torch.allclose(guided_eps(den, z, t, shape, task, 1.0), cond)
-        assert torch.allclose(guided_eps(den, z, t, shape, task, 3.0), uncond + 3.0 * (cond - uncond), atol=1e-6)
+        _assert_guidance_mixes(den, z, t, shape, task, cond, uncond, 3.0)
 
 
 def test_shape_guidance_mixes_the_shape_and_mean_shape_predictions():
-    from graspapp.models.graspldm import guided_eps
     torch.manual_seed(0)
     den = _tiny_denoiser()
     den.shape_mean.normal_()
@@ -144,9 +147,7 @@ def test_shape_guidance_mixes_the_shape_and_mean_shape_predictions():
         # without its shape every row sees the mean training shape
         assert torch.allclose(uncond, den(z, t, den.shape_mean.expand(5, -1)), atol=1e-6)
         assert torch.allclose(uncond, den(z, t, torch.randn(5, 8), drop_shape=drop))
-        assert not torch.allclose(cond, uncond)
-        assert torch.allclose(guided_eps(den, z, t, shape, None, 1.0), cond)
-        assert torch.allclose(guided_eps(den, z, t, shape, None, 2.0), uncond + 2.0 * (cond - uncond), atol=1e-6)
+        _assert_guidance_mixes(den, z, t, shape, None, cond, uncond, 2.0)
 
 
 def test_guidance_applies_only_below_guidance_t_max():

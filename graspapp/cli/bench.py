@@ -94,7 +94,8 @@ def run_sampling(args) -> int:
     success = json.loads(args.success.read_text())["generators"] if args.success else {}
     rows = []
     for name in args.samplers.split(","):
-        base, opts = generator_options(name if name == "graspvae" else f"graspldm:{name}")
+        spec = "graspvae" if name == "graspvae" else f"graspldm:{name}"
+        base, opts = generator_options(spec)
         gen = make_generator(base, gripper, weights=args.weights, threads=args.threads, **opts)
         gen.generate(cloud, 10, seed=0)  # warm-up (imports, allocator)
         row = {"sampler": name}
@@ -105,7 +106,6 @@ def run_sampling(args) -> int:
                 gen.generate(cloud, n, seed=r)
                 ts.append(time.perf_counter() - t0)
             row[f"{n}_s"] = float(np.median(ts))
-        spec = "graspvae" if name == "graspvae" else f"graspldm:{name}"
         row["guidance"] = gen.guidance if base == "graspldm" else None
         row["success_median"] = success.get(spec, {}).get("median")
         rows.append(row)

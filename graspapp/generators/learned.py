@@ -97,18 +97,18 @@ class LatentGraspGenerator(GraspGenerator):
         self.denoiser, card = load_models(self.run, "task" if task else "ddm") if diffusion else (None, {})
         # classifier-free guidance on the task (task model) or on the shape (ddm), where that
         # model also learnt the prediction without it
-        dropout = card.get("config", {}).get("task_dropout" if task else "shape_dropout", 0.0)
+        key, stage, w, t_max = (("task_dropout", "task", TASK_GUIDANCE, None) if task else
+                                ("shape_dropout", "ddm", SHAPE_GUIDANCE, SHAPE_GUIDANCE_T_MAX))
+        learnt = card.get("config", {}).get(key, 0.0) > 0
         if guidance is not None and not (np.isfinite(guidance) and guidance >= 0):
             raise InputError(f"guidance must be a number >= 0 (1: none), got {guidance}")
-        if guidance is not None and guidance != 1.0 and not dropout > 0:
-            key, stage = ("task_dropout", "task") if task else ("shape_dropout", "ddm")
+        if guidance is not None and guidance != 1.0 and not learnt:
             raise InputError(f"guidance needs a {stage} model trained with {key} > 0; retrain it with "
                              f"`graspapp train {stage} --set {key}=0.1` or drop guidance")
-        default = TASK_GUIDANCE if task else SHAPE_GUIDANCE
-        self.guidance = guidance if guidance is not None else (default if dropout > 0 else 1.0)
         if guidance_t_max is not None and not (isinstance(guidance_t_max, int) and guidance_t_max > 0):
             raise InputError(f"guidance_t_max must be a positive whole number of timesteps, got {guidance_t_max}")
-        self.guidance_t_max = guidance_t_max if guidance_t_max is not None else (None if task else SHAPE_GUIDANCE_T_MAX)
+        self.guidance = guidance if guidance is not None else (w if learnt else 1.0)
+        self.guidance_t_max = guidance_t_max if guidance_t_max is not None else t_max
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
                  observation: Observation | None = None) -> GraspSet:

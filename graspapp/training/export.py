@@ -32,8 +32,9 @@ def export_weights(run: Path, name: str, evals: list[Path]) -> Path:
              "Load with `--set generator.options.weights=" + name + "` (graspldm / graspvae) or the "
              "`classifier` ranker; files are safetensors.", "", "## Stages", "",
              "| part | params | data | steps | wall time on the 2-core CPU | final metrics |", "|---|---|---|---|---|---|"]
+    cards = {}
     for p in parts:
-        card = json.loads((run / f"{p}.json").read_text())
+        card = cards[p] = json.loads((run / f"{p}.json").read_text())
         for suffix in (".safetensors", ".json"):
             shutil.copy2(run / f"{p}{suffix}", dest / f"{p}{suffix}")
         n = sum(t.numel() for t in load_file(run / f"{p}.safetensors").values())
@@ -42,8 +43,7 @@ def export_weights(run: Path, name: str, evals: list[Path]) -> Path:
                 f"{'train objects' if card.get('train_objects') else 'cached latents'}), {card['view']} clouds")
         final = ", ".join(f"{k} {v}" for k, v in card.get("final", {}).items() if k not in ("step", "lr"))
         lines.append(f"| {p} | {n / 1e6:.2f} M | {data} | {card['steps_done']} | {card['wall_s'] / 60:.1f} min | {final} |")
-    ddm = json.loads((run / "ddm.json").read_text()) if "ddm" in parts else {}
-    if ddm.get("config", {}).get("shape_dropout", 0.0) > 0:
+    if cards.get("ddm", {}).get("config", {}).get("shape_dropout", 0.0) > 0:
         lines += ["", f"Sampling default: classifier-free guidance on the shape, scale {SHAPE_GUIDANCE:g} on the "
                   f"timesteps t < {SHAPE_GUIDANCE_T_MAX} (generator options `guidance`, `guidance_t_max`; "
                   "`guidance=1` turns it off)."]
