@@ -193,6 +193,12 @@ def package_share_dir() -> Path:
     raise GraspAppError("example-robot-data meshes not found; install it: pip install example-robot-data")
 
 
+def private_tmp(out: Path) -> Path:
+    """A temporary sibling of ``out`` (same suffix) that only this process writes: parallel
+    workers fill the same caches, and each publishes its copy by an atomic rename."""
+    return out.with_name(f"{out.stem}.{os.getpid()}.tmp{out.suffix}")
+
+
 def resolve_package_uris(urdf: Path) -> Path:
     """Write (once, cached by content) a copy of ``urdf`` with absolute mesh paths."""
     text = urdf.read_text()
@@ -203,7 +209,7 @@ def resolve_package_uris(urdf: Path) -> Path:
     out = CACHE_DIR / "urdf" / f"{urdf.stem}-{digest}.urdf"
     if not out.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_suffix(".tmp")
+        tmp = private_tmp(out)
         tmp.write_text(text)
         tmp.replace(out)
     return out

@@ -25,7 +25,7 @@ import pybullet_data
 
 from graspapp.errors import InputError, UnknownNameError
 from graspapp.geometry.se3 import pose_to_pos_quat
-from graspapp.robots import CACHE_DIR
+from graspapp.robots import CACHE_DIR, private_tmp
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply")
 DEFAULT_DENSITY = 400.0  # kg/m^3: household objects are mostly hollow or light
@@ -159,7 +159,7 @@ def merged_mesh(path: Path) -> Path:
     out = CACHE_DIR / "meshes" / f"{_digest(path)}.obj"
     if not out.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = out.with_suffix(".tmp.obj")
+        tmp = private_tmp(out)
         trimesh.load(path, force="mesh").export(tmp)
         tmp.replace(out)
     return out
@@ -172,7 +172,7 @@ def convex_decomposition(path: Path, resolution: int = 50_000) -> Path:
         return out
     out.parent.mkdir(parents=True, exist_ok=True)
     src = merged_mesh(path)
-    tmp = out.with_suffix(".tmp.obj")
+    tmp = private_tmp(out)
     r = subprocess.run([sys.executable, "-c", _VHACD_SCRIPT, str(src), str(tmp), str(out.with_suffix(".log")),
                         str(resolution)], capture_output=True, timeout=300)
     if r.returncode != 0 or not tmp.exists():
@@ -244,7 +244,7 @@ def _convex_primitive(spec: ObjectSpec) -> Path:
             r, h, n = spec.size
             mesh = trimesh.creation.cylinder(radius=r, height=h, sections=int(n))
         mesh.apply_translation(-mesh.center_mass)
-        tmp = out.with_suffix(".tmp.obj")
+        tmp = private_tmp(out)
         mesh.export(tmp)
         tmp.replace(out)
     return out
