@@ -48,3 +48,21 @@ def test_grasp_through_the_object_fails_at_spawn(tester):
 def test_labels_are_deterministic(tester):
     a, b = tester.test(top_down(depth=0.01)), tester.test(top_down(depth=0.01))
     assert a == b
+
+
+def test_a_result_does_not_depend_on_the_tests_before_it(tmp_path):
+    """Contact state left by one test (cached contact points warm-start the solver) must not
+    reach the next: the same grasps in reverse order give the same results, field by field."""
+    from graspapp.data.objects import make_object
+    from graspapp.data.sampling import sample_candidates
+
+    obj = make_object("bowl", np.random.default_rng(0), 0)
+    path = tmp_path / "bowl.obj"
+    obj.mesh.export(path)
+    grasps = sample_candidates(obj.mesh, GRIPPER, 60, np.random.default_rng(1), 0.0, 1.0)
+    with GraspTester(GRIPPER, GraspObject.from_mesh(path, 1.0, 0.1)) as t:
+        free = [T for T in grasps if not t.collides_at_spawn(T)][:16]
+        forward = [t.test(T) for T in free]
+        backward = [t.test(T) for T in free[::-1]][::-1]
+    assert len(free) >= 8 and sum(r.success for r in forward) >= 4
+    assert forward == backward

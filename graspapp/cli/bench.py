@@ -4,6 +4,9 @@
 generation, ranking, planning and the observation -> first executable plan total; goal:
 median under 1 s on a 2-core CPU) and writes ``--out DIR/summary.json``.
 
+``graspapp bench data`` times the data engine: labelled grasps per second on one object per
+family (goal: 150 on this 2-core machine), and each object's seconds.
+
 ``graspapp bench sampling`` is the paper's Table 1 on this CPU: seconds to sample 100 and
 1000 grasps per sampler (median of ``--repeats`` runs, cloud encoding and decoding included,
 one torch thread), with ``--success SUMMARY`` adding the success column from a
@@ -43,6 +46,14 @@ def add_parser(sub) -> None:
     s.add_argument("--success", type=Path, default=None, help="an eval success summary.json for the success column")
     s.add_argument("--out", type=Path, default=None, help="folder for summary.json")
     s.set_defaults(func=run_sampling)
+    d = bsub.add_parser("data", help="grasp labelling throughput of the data engine, per object family")
+    d.add_argument("--families", default="box,cylinder,mug,capsule,bowl,composite,handle,bottle",
+                   help="comma list of object families (one object each)")
+    d.add_argument("--candidates", type=int, default=1000, help="labelled candidates per object")
+    d.add_argument("--workers", type=int, default=2)
+    d.add_argument("--seed", type=int, default=7)
+    d.add_argument("--out", type=Path, default=None, help="folder for summary.json (and the scratch datasets)")
+    d.set_defaults(func=run_data)
 
 
 def run_pipeline(args) -> int:
@@ -122,4 +133,40 @@ def run_sampling(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"weights": args.weights, "threads": args.threads,
                                                   "repeats": args.repeats, "samplers": rows}, indent=2))
+    return 0
+
+
+def run_data(args) -> int:
+    """Labelled grasps per second of ``data generate`` on one object per family. A warm-up
+    pass with 20 candidates an object fills the V-HACD cache first (the same meshes), so
+    the timed pass measures labelling alone."""
+    import shutil
+
+    from graspapp.data.generate import DataPreset, object_plan, timed_worker, worker_pool
+
+    out = args.out or Path("out") / time.strftime("bench-data-%Y%m%d-%H%M%S")
+    families = tuple(args.families.split(","))
+    timings = {}
+    with worker_pool(args.workers) as pool:
+        for phase, n in (("warm-up", 20), ("timed", args.candidates)):
+            preset = DataPreset(families=families, objects_per_family=1, candidates_per_object=n, seed=args.seed)
+            folder = out / phase
+            shutil.rmtree(folder, ignore_errors=True)
+            jobs = [(preset, i, f, folder) for i, f in object_plan(preset)]
+            t0 = time.perf_counter()
+            timings = dict(pool.imap_unordered(timed_worker, jobs))
+            wall = time.perf_counter() - t0
+            print(f"{phase}: {len(jobs)} objects x {n} candidates in {wall:.1f} s", flush=True)
+    total = len(families) * args.candidates
+    print(f"\n{'family':12s} {'seconds':>8s} {'grasps/s':>9s}   (one object each, {args.candidates} candidates, "
+          f"{args.workers} workers at once)")
+    for fam in families:
+        print(f"{fam:12s} {timings[fam]:8.2f} {args.candidates / timings[fam]:9.1f}")
+    busy = sum(timings.values()) / args.workers
+    print(f"{'all':12s} {wall:8.2f} {total / wall:9.1f}   wall clock (the last objects leave workers idle)")
+    print(f"{'all, busy':12s} {busy:8.2f} {total / busy:9.1f}   object seconds / workers (a long run's rate)")
+    (out / "summary.json").write_text(json.dumps({"families": list(families), "candidates": args.candidates,
+                                                  "workers": args.workers, "seed": args.seed, "wall_s": wall,
+                                                  "grasps_per_s": total / wall, "grasps_per_busy_s": total / busy,
+                                                  "object_s": timings}, indent=2))
     return 0

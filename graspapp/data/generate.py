@@ -162,6 +162,13 @@ def _worker(args):
     return str(label_object(preset, index, family, out))
 
 
+def timed_worker(args) -> tuple[str, float]:
+    """``_worker`` for benchmarks: (family, seconds to label the object)."""
+    t0 = time.perf_counter()
+    _worker(args)
+    return args[2], time.perf_counter() - t0
+
+
 def is_test_mesh(mesh_id: str, preset: DataPreset) -> bool:
     """The split by mesh id: a stable hash of (seed, id), so an object's split never changes
     as a dataset grows (a partial dataset's test objects stay test objects)."""
@@ -207,7 +214,7 @@ def manifest(out: Path, preset: DataPreset) -> dict:
     return {"objects": objects, "splits": splits}
 
 
-def _pool(workers: int, ray_address: str | None):
+def worker_pool(workers: int, ray_address: str | None = None):
     """A process pool: multiprocessing (spawn) on this machine, or Ray's drop-in
     ``ray.util.multiprocessing.Pool`` (``ray_address``: "auto" for a running cluster,
     "local" to start one here). On a cluster ``out`` must be a filesystem every node mounts."""
@@ -246,7 +253,7 @@ def generate(preset: DataPreset, out: Path, workers: int = 1,
             _worker(job)
             step()
     else:
-        with _pool(workers, ray_address) as pool:
+        with worker_pool(workers, ray_address) as pool:
             for _ in pool.imap_unordered(_worker, pending):
                 step()
         if ray_address == "local":

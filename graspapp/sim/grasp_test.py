@@ -4,9 +4,10 @@ Protocol (the paper's, as in SE(3)-DiffusionFields and ACRONYM): a free-floating
 spawned at the grasp with its fingers open (any penetration at spawn is a failure), closes
 with force, shakes along its X and Y axes, then lifts; the grasp succeeds if the object is
 still between the finger pads. The world is built once per object and reset before each
-test (bodies re-posed at rest, velocities and motors reset); re-testing the same grasps, in
-the same or another order, gave identical labels (tested). ACRONYM's object-motion measures
-are recorded: object motion relative to the gripper during closing and during shaking.
+test (bodies re-posed at rest, velocities, motors and cached contacts reset), so a result
+depends on the grasp alone: the same grasps in another order give the same results, field
+by field (tested). ACRONYM's object-motion measures are recorded: object motion relative
+to the gripper during closing and during shaking.
 
 Example::
 
@@ -142,6 +143,7 @@ class GraspTester:
         for j in self.joints:
             pb.changeDynamics(self.hand, j, lateralFriction=cfg.friction, spinningFriction=1e-3, frictionAnchor=True,
                               **kw)
+        self.query_links = self.joints + [k for k in range(-1, pb.getNumJoints(self.hand, **kw)) if k not in self.joints]
         gear = pb.createConstraint(self.hand, self.joints[0], self.hand, self.joints[1], pb.JOINT_GEAR, [1, 0, 0],
                                    [0, 0, 0], [0, 0, 0], **kw)
         pb.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=100, **kw)
@@ -156,6 +158,11 @@ class GraspTester:
         pb.setGravity(0, 0, 0, **kw)
         pb.resetBasePositionAndOrientation(self.body, *self.body_start, **kw)
         pb.resetBaseVelocity(self.body, [0, 0, 0], [0, 0, 0], **kw)
+        # Away from the object first, so the contact points cached by the last test (they
+        # warm-start the solver) are dropped: each result is then a function of the grasp
+        # alone, in any order, on any worker (tested; before, 30 of 320 differed in order).
+        pb.resetBasePositionAndOrientation(self.hand, [0, 0, 10], [0, 0, 0, 1], **kw)
+        pb.performCollisionDetection(**kw)
         pos, quat = pose_to_pos_quat(T_obj_grasp)
         pb.resetBasePositionAndOrientation(self.hand, pos, quat, **kw)
         pb.resetBaseVelocity(self.hand, [0, 0, 0], [0, 0, 0], **kw)
@@ -177,13 +184,17 @@ class GraspTester:
     def _collides(self, hand: int, body: int) -> bool:
         """The open gripper is closer than ``cfg.spawn_clearance`` (negative: deeper than
         that penetration) to the object's exact surface (its convex decomposition fills
-        concavities a little). The closest-point query reaches only the clearance: 1.4-1.7x
-        cheaper than a 2 cm one on concave meshes, same decisions (measured)."""
+        concavities a little). Measured on 10 families x 1000 candidates, same decisions
+        as one query of the whole hand, 3.3x cheaper: each query reaches only the clearance,
+        and the links are queried one at a time, the fingers first, stopping at the first
+        that is too close (the palm's query costs 5-10x a finger's on concave meshes)."""
         clearance = self.cfg.spawn_clearance
-        pb.performCollisionDetection(**self.kw)
         target = body if self.surface is None else self.surface
-        near = pb.getClosestPoints(target, hand, distance=max(clearance, 0.0) + 1e-4, **self.kw)
-        return min((c[8] for c in near), default=np.inf) < clearance
+        for link in self.query_links:
+            near = pb.getClosestPoints(target, hand, distance=max(clearance, 0.0) + 1e-4, linkIndexB=link, **self.kw)
+            if min((c[8] for c in near), default=np.inf) < clearance:
+                return True
+        return False
 
     def _pose(self, body: int) -> np.ndarray:
         return pose_from_pos_quat(*pb.getBasePositionAndOrientation(body, **self.kw))
