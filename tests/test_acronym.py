@@ -70,3 +70,18 @@ def test_simulated_centre_of_mass_comes_from_the_mesh():
     assert not ((rec.com > lo) & (rec.com < hi)).all()
     com = np.array(GraspObject.from_record(rec).com)
     assert ((com > lo) & (com < hi)).all()
+
+
+def test_validate_takes_grasp_test_settings(tmp_path):
+    import json
+
+    from graspapp.cli.main import main
+
+    folder = shared_path("acronym", "examples", "grasps")
+    out = tmp_path / "report.json"
+    assert main(["data", "validate", str(folder), "--files", "1", "--per-file", "8",
+                 "--set", "friction_anchor=false", "--out", str(out)]) == 0
+    report = json.loads(out.read_text())
+    assert report["n"] == 8 and report["test"]["friction_anchor"] is False
+    assert report["repeatability"] == 1.0
+    assert main(["data", "validate", str(folder), "--set", "finger_newtons=3"]) == 2

@@ -3,7 +3,7 @@
     graspapp data generate [--preset configs/data_default.toml] --out DIR [--workers 2] [--ray auto] [--set key=value]
     graspapp data render DIR [--views 10]
     graspapp data stats DIR
-    graspapp data validate ACRONYM_GRASPS_DIR [--files 10] [--per-file 100]
+    graspapp data validate ACRONYM_GRASPS_DIR [--files 10] [--per-file 100] [--set key=value]
 """
 
 from __future__ import annotations
@@ -39,6 +39,8 @@ def add_parser(sub) -> None:
     v.add_argument("--per-file", type=int, default=100, help="grasps drawn per file")
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", type=Path, help="write the report JSON here")
+    v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="a grasp-test setting to calibrate, e.g. --set finger_force=20 (the preset's [test] keys)")
     v.set_defaults(func=run_validate)
     r = dsub.add_parser("render", help="single-view partial clouds of a dataset's objects, with visible grasps")
     r.add_argument("folder", type=Path)
@@ -104,13 +106,16 @@ def run_validate(args) -> int:
     import numpy as np
 
     from graspapp.data.validate import validate_against_flex
+    from graspapp.sim.grasp_test import GraspTestConfig
 
+    cfg = from_dict(GraspTestConfig, apply_overrides({}, args.overrides), "--set")
     files = sorted(args.acronym.glob("*.h5"))
     if not files:
         raise InputError(f"no .h5 files in '{args.acronym}'")
     pick = sorted(np.random.default_rng(args.seed).choice(len(files), min(args.files, len(files)), replace=False))
-    report = validate_against_flex([files[i] for i in pick], args.per_file, args.seed,
-                                   progress=lambda k, n: print(f"[validate] {k}/{n} files", file=sys.stderr, flush=True))
+    report = validate_against_flex(
+        [files[i] for i in pick], args.per_file, args.seed, cfg,
+        progress=lambda k, n: print(f"[validate] {k}/{n} files", file=sys.stderr, flush=True))
     c = report["confusion"]
     print(f"{report['n']} grasps from {len(pick)} files: accuracy {report['accuracy']:.3f}, kappa {report['kappa']:.3f}, "
           f"repeatability {report['repeatability']:.3f}")

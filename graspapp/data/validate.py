@@ -8,6 +8,7 @@ Example::
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -52,5 +53,6 @@ def validate_against_flex(files: list[Path], per_file: int = 100, seed: int = 0,
             progress(k + 1, len(files))
     report = agreement(np.concatenate(ours), np.concatenate(theirs))
     report["repeatability"] = round(float(np.concatenate(again).mean()), 4) if again else None
+    report["test"] = asdict(cfg)
     report["per_file"] = per
     return report

@@ -49,6 +49,10 @@ class GraspTestConfig:
     spawn_clearance: float = 0.002   # m the open gripper must keep from the object at spawn
                                      # (negative: penetration tolerated)
     friction: float = 1.0            # object and pads (ACRONYM used 1.0)
+    # Bullet's friction anchors stop contacts from drifting. Off, FleX agreement rose by
+    # 0.45-0.7 points (kappa +0.03-0.05) on two 4000-grasp samples; on by default because the
+    # shipped dataset, models and success figures were made with it (see README).
+    friction_anchor: bool = True
 
 
 @dataclass(frozen=True)
@@ -141,9 +145,10 @@ class GraspTester:
         self.joints = [j for j in range(pb.getNumJoints(self.hand, **kw))
                        if pb.getJointInfo(self.hand, j, **kw)[2] == pb.JOINT_PRISMATIC]
         for j in self.joints:
-            pb.changeDynamics(self.hand, j, lateralFriction=cfg.friction, spinningFriction=1e-3, frictionAnchor=True,
-                              **kw)
-        self.query_links = self.joints + [k for k in range(-1, pb.getNumJoints(self.hand, **kw)) if k not in self.joints]
+            pb.changeDynamics(self.hand, j, lateralFriction=cfg.friction, spinningFriction=1e-3,
+                              frictionAnchor=cfg.friction_anchor, **kw)
+        links = range(-1, pb.getNumJoints(self.hand, **kw))
+        self.query_links = self.joints + [k for k in links if k not in self.joints]  # spawn checks: fingers first
         gear = pb.createConstraint(self.hand, self.joints[0], self.hand, self.joints[1], pb.JOINT_GEAR, [1, 0, 0],
                                    [0, 0, 0], [0, 0, 0], **kw)
         pb.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=100, **kw)
