@@ -146,7 +146,6 @@ def run_data(args) -> int:
 
     out = args.out or Path("out") / time.strftime("bench-data-%Y%m%d-%H%M%S")
     families = tuple(args.families.split(","))
-    timings = {}
     with worker_pool(args.workers) as pool:
         for phase, n in (("warm-up", 20), ("timed", args.candidates)):
             preset = DataPreset(families=families, objects_per_family=1, candidates_per_object=n, seed=args.seed)
