@@ -154,9 +154,9 @@ class GraspTester:
         pb.changeConstraint(gear, gearRatio=-1, erp=0.1, maxForce=100, **kw)
         self.fix = pb.createConstraint(self.hand, -1, -1, -1, pb.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 1], **kw)
 
-    def _world(self, T_obj_grasp: np.ndarray):
+    def _world(self, T_obj_grasp: np.ndarray) -> tuple[np.ndarray, list[float]]:
         """Reset the world for one test: object at rest at the origin, gripper at the grasp
-        with its fingers open, no gravity."""
+        with its fingers open, no gravity. Returns the grasp as (position, quaternion)."""
         if self.hand is None:
             self._build()
         kw = self.kw
@@ -176,15 +176,16 @@ class GraspTester:
         pb.setJointMotorControlArray(self.hand, self.joints, pb.POSITION_CONTROL,
                                      targetPositions=[self.gripper.max_width / 2] * 2,
                                      forces=[self.cfg.finger_force] * 2, **kw)
-        self._move(self.fix, T_obj_grasp)
-        return self.body, self.hand, self.joints, self.fix
+        quat = quat.tolist()
+        pb.changeConstraint(self.fix, pos.tolist(), quat, maxForce=2000, **kw)
+        return pos, quat
 
     def collides_at_spawn(self, T_obj_grasp: np.ndarray) -> bool:
         """Whether the open gripper at the grasp is closer than ``cfg.spawn_clearance`` to
         the object: the physics test's first check, cheap (no simulation), for filtering
         candidates."""
-        body, hand, _, _ = self._world(T_obj_grasp)
-        return self._collides(hand, body)
+        self._world(T_obj_grasp)
+        return self._collides(self.hand, self.body)
 
     def _collides(self, hand: int, body: int) -> bool:
         """The open gripper is closer than ``cfg.spawn_clearance`` (negative: deeper than
@@ -204,14 +205,11 @@ class GraspTester:
     def _pose(self, body: int) -> np.ndarray:
         return pose_from_pos_quat(*pb.getBasePositionAndOrientation(body, **self.kw))
 
-    def _move(self, fix: int, T: np.ndarray) -> None:
-        pos, quat = pose_to_pos_quat(T)
-        pb.changeConstraint(fix, pos.tolist(), quat.tolist(), maxForce=2000, **self.kw)
-
     def test(self, T_obj_grasp: np.ndarray) -> GraspTestResult:
         """Label one grasp (4, 4) given in the object's mesh frame (metres)."""
         cfg, kw = self.cfg, self.kw
-        body, hand, joints, fix = self._world(T_obj_grasp)
+        p0, quat = self._world(T_obj_grasp)  # the spawn pose, kept through shake and lift
+        body, hand, joints, fix = self.body, self.hand, self.joints, self.fix
         if self._collides(hand, body):
             return GraspTestResult(False, True, 0.0, 0.0, 0.0, 0.0, self.gripper.max_width)
         T_rel0 = invert(self._pose(hand)) @ self._pose(body)
@@ -222,9 +220,6 @@ class GraspTester:
         T_rel1 = invert(self._pose(hand)) @ self._pose(body)
         close_lin, close_ang = _relative_motion(T_rel0, T_rel1)
         pb.setGravity(0, 0, -cfg.gravity, **kw)
-        # The orientation is fixed during shake and lift: convert it once, move the position.
-        p0, quat = pose_to_pos_quat(T_obj_grasp)
-        quat = quat.tolist()
         steps = int(cfg.shake_cycles / cfg.shake_frequency / DT)
         for axis in (0, 1):
             for k in range(steps):
