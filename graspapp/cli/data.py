@@ -3,7 +3,7 @@
     graspapp data generate [--preset configs/data_default.toml] --out DIR [--workers 2] [--ray auto] [--set key=value]
     graspapp data render DIR [--views 10]
     graspapp data stats DIR
-    graspapp data validate ACRONYM_GRASPS_DIR [--files 10] [--per-file 100] [--set key=value]
+    graspapp data validate ACRONYM_GRASPS_DIR [--files 10] [--per-file 100] [--workers 2] [--set key=value]
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ def add_parser(sub) -> None:
     v.add_argument("--per-file", type=int, default=100, help="grasps drawn per file")
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", type=Path, help="write the report JSON here")
+    v.add_argument("--workers", type=int, default=2, help="processes (files are labelled in parallel)")
     v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
                    help="a grasp-test setting to calibrate, e.g. --set finger_force=20 (the preset's [test] keys)")
     v.set_defaults(func=run_validate)
@@ -108,13 +109,15 @@ def run_validate(args) -> int:
     from graspapp.data.validate import validate_against_flex
     from graspapp.sim.grasp_test import GraspTestConfig
 
+    if args.workers < 1:
+        raise InputError(f"--workers must be >= 1, got {args.workers}")
     cfg = from_dict(GraspTestConfig, apply_overrides({}, args.overrides), "--set")
     files = sorted(args.acronym.glob("*.h5"))
     if not files:
         raise InputError(f"no .h5 files in '{args.acronym}'")
     pick = sorted(np.random.default_rng(args.seed).choice(len(files), min(args.files, len(files)), replace=False))
     report = validate_against_flex(
-        [files[i] for i in pick], args.per_file, args.seed, cfg,
+        [files[i] for i in pick], args.per_file, args.seed, cfg, workers=args.workers,
         progress=lambda k, n: print(f"[validate] {k}/{n} files", file=sys.stderr, flush=True))
     c = report["confusion"]
     print(f"{report['n']} grasps from {len(pick)} files: accuracy {report['accuracy']:.3f}, kappa {report['kappa']:.3f}, "

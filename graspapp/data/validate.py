@@ -33,24 +33,48 @@ def agreement(ours: np.ndarray, theirs: np.ndarray) -> dict:
             "our_positive_rate": round(float(ours.mean()), 4) if n else 0.0}
 
 
+def _label_file(job) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Our labels, FleX's, and (``repeat``) whether a re-test in reverse order agreed."""
+    path, idx, cfg, repeat = job
+    rec = read_acronym(path)
+    with GraspTester(load_gripper("franka_hand"), GraspObject.from_record(rec), cfg) as tester:
+        labels = np.array([tester.test(rec.transforms[i]).success for i in idx])
+        again = None
+        if repeat:
+            again = np.array([tester.test(rec.transforms[i]).success for i in idx[::-1]])[::-1] == labels
+    return labels, rec.success[idx], again
+
+
 def validate_against_flex(files: list[Path], per_file: int = 100, seed: int = 0,
-                          cfg: GraspTestConfig = GraspTestConfig(), repeat: bool = True, progress=None) -> dict:
-    gripper = load_gripper("franka_hand")
+                          cfg: GraspTestConfig = GraspTestConfig(), repeat: bool = True, progress=None,
+                          workers: int = 1) -> dict:
+    """Agreement on ``per_file`` random grasps of each file (one worker process per file
+    at a time; the labels do not depend on the split, a test's result depends on its grasp
+    alone)."""
+    from graspapp.data.generate import worker_pool
+
     rng = np.random.default_rng(seed)
+    jobs = []
+    for f in files:
+        n = len(read_acronym(f).transforms)
+        jobs.append((f, np.sort(rng.choice(n, min(per_file, n), replace=False)), cfg, repeat))
     ours, theirs, again, per = [], [], [], []
-    for k, f in enumerate(files):
-        rec = read_acronym(f)
-        idx = np.sort(rng.choice(len(rec.transforms), min(per_file, len(rec.transforms)), replace=False))
-        obj = GraspObject.from_record(rec)
-        with GraspTester(gripper, obj, cfg) as tester:
-            labels = np.array([tester.test(rec.transforms[i]).success for i in idx])
-            if repeat:
-                again.append(np.array([tester.test(rec.transforms[i]).success for i in idx[::-1]])[::-1] == labels)
-        ours.append(labels)
-        theirs.append(rec.success[idx])
-        per.append({"file": f.name, **agreement(labels, rec.success[idx])})
-        if progress:
-            progress(k + 1, len(files))
+
+    def collect(results):
+        for k, (f, (labels, flex, same)) in enumerate(zip(files, results)):
+            ours.append(labels)
+            theirs.append(flex)
+            if same is not None:
+                again.append(same)
+            per.append({"file": f.name, **agreement(labels, flex)})
+            if progress:
+                progress(k + 1, len(files))
+
+    if workers > 1:
+        with worker_pool(workers) as pool:
+            collect(pool.imap(_label_file, jobs))
+    else:
+        collect(map(_label_file, jobs))
     report = agreement(np.concatenate(ours), np.concatenate(theirs))
     report["repeatability"] = round(float(np.concatenate(again).mean()), 4) if again else None
     report["test"] = asdict(cfg)
