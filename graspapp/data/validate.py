@@ -8,6 +8,7 @@ Example::
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import asdict
 from pathlib import Path
 
@@ -59,8 +60,8 @@ def validate_against_flex(files: list[Path], per_file: int = 100, seed: int = 0,
         n = len(read_acronym(f).transforms)
         jobs.append((f, np.sort(rng.choice(n, min(per_file, n), replace=False)), cfg, repeat))
     ours, theirs, again, per = [], [], [], []
-
-    def collect(results):
+    with worker_pool(workers) if workers > 1 else nullcontext() as pool:
+        results = pool.imap(_label_file, jobs) if pool else map(_label_file, jobs)
         for k, (f, (labels, flex, same)) in enumerate(zip(files, results)):
             ours.append(labels)
             theirs.append(flex)
@@ -69,12 +70,6 @@ def validate_against_flex(files: list[Path], per_file: int = 100, seed: int = 0,
             per.append({"file": f.name, **agreement(labels, flex)})
             if progress:
                 progress(k + 1, len(files))
-
-    if workers > 1:
-        with worker_pool(workers) as pool:
-            collect(pool.imap(_label_file, jobs))
-    else:
-        collect(map(_label_file, jobs))
     report = agreement(np.concatenate(ours), np.concatenate(theirs))
     report["repeatability"] = round(float(np.concatenate(again).mean()), 4) if again else None
     report["test"] = asdict(cfg)

@@ -185,9 +185,9 @@ class GraspTester:
         the object: the physics test's first check, cheap (no simulation), for filtering
         candidates."""
         self._world(T_obj_grasp)
-        return self._collides(self.hand, self.body)
+        return self._collides()
 
-    def _collides(self, hand: int, body: int) -> bool:
+    def _collides(self) -> bool:
         """The open gripper is closer than ``cfg.spawn_clearance`` (negative: deeper than
         that penetration) to the object's exact surface (its convex decomposition fills
         concavities a little). Measured on 10 families x 1000 candidates, same decisions
@@ -195,9 +195,9 @@ class GraspTester:
         and the links are queried one at a time, the fingers first, stopping at the first
         that is too close (the palm's query costs 5-10x a finger's on concave meshes)."""
         clearance = self.cfg.spawn_clearance
-        target = body if self.surface is None else self.surface
+        target = self.body if self.surface is None else self.surface
         for link in self.query_links:
-            near = pb.getClosestPoints(target, hand, distance=max(clearance, 0.0) + 1e-4, linkIndexB=link, **self.kw)
+            near = pb.getClosestPoints(target, self.hand, distance=max(clearance, 0.0) + 1e-4, linkIndexB=link, **self.kw)
             if min((c[8] for c in near), default=np.inf) < clearance:
                 return True
         return False
@@ -210,7 +210,7 @@ class GraspTester:
         cfg, kw = self.cfg, self.kw
         p0, quat = self._world(T_obj_grasp)  # the spawn pose, kept through shake and lift
         body, hand, joints, fix = self.body, self.hand, self.joints, self.fix
-        if self._collides(hand, body):
+        if self._collides():
             return GraspTestResult(False, True, 0.0, 0.0, 0.0, 0.0, self.gripper.max_width)
         T_rel0 = invert(self._pose(hand)) @ self._pose(body)
         pb.setJointMotorControlArray(hand, joints, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],
