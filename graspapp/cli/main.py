@@ -27,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; returns its exit code (2: bad input, with a one-line message)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
@@ -37,11 +38,18 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("graspapp: interrupted; finished work is saved, rerun the same command to resume", file=sys.stderr)
         code = 130
+    return code or 0
+
+
+def run() -> None:
+    """The console command: ``main`` then a hard exit, because OMPL's nanobind bindings
+    print "leaked instance" noise at interpreter exit. Call ``main`` from Python: this
+    ends the process."""
+    code = main()
     sys.stdout.flush()
     sys.stderr.flush()
-    # OMPL's nanobind bindings print "leaked instance" noise at interpreter exit.
-    os._exit(code or 0)
+    os._exit(code)
 
 
 if __name__ == "__main__":
-    main()
+    run()
