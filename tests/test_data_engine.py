@@ -59,6 +59,20 @@ def test_labels_are_deterministic_and_resume_loses_nothing(tmp_path):
     assert h5_path(tmp_path / "b", "cube", 0).exists()
 
 
+def test_resume_refuses_another_preset_but_may_grow(tmp_path):
+    from dataclasses import replace
+
+    from graspapp.sim.grasp_test import GraspTestConfig
+
+    small = replace(TINY, objects_per_family=1, candidates_per_object=10)
+    generate(small, tmp_path, workers=1)
+    with pytest.raises(ConfigError, match=r"test.finger_force 40.0 -> 20.0.*new --out"):
+        generate(replace(small, test=GraspTestConfig(finger_force=20.0)), tmp_path, workers=1)
+    with pytest.raises(ConfigError, match="seed 0 -> 1"):
+        generate(replace(small, seed=1), tmp_path, workers=1)
+    assert len(generate(replace(small, objects_per_family=2), tmp_path, workers=1)["objects"]) == 4
+
+
 def test_candidate_selection_equals_checking_the_whole_pool(tmp_path):
     # _candidates stops checking the pool once both quotas are full; the result must be the
     # first free and first colliding candidates of the whole pool, in pool order.

@@ -15,6 +15,7 @@ one torch thread), with ``--success SUMMARY`` adding the success column from a
 
 from __future__ import annotations
 
+from dataclasses import asdict
 import json
 import time
 from pathlib import Path
@@ -53,6 +54,8 @@ def add_parser(sub) -> None:
     d.add_argument("--workers", type=int, default=2)
     d.add_argument("--seed", type=int, default=7)
     d.add_argument("--out", type=Path, default=None, help="folder for summary.json (and the scratch datasets)")
+    d.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help="a grasp-test setting to time, e.g. --set solver_iterations=30 (the preset's [test] keys)")
     d.set_defaults(func=run_data)
 
 
@@ -142,13 +145,17 @@ def run_data(args) -> int:
     the timed pass measures labelling alone."""
     import shutil
 
+    from graspapp.config import apply_overrides, from_dict
     from graspapp.data.generate import DataPreset, object_plan, timed_worker, worker_pool
+    from graspapp.sim.grasp_test import GraspTestConfig
 
+    test = from_dict(GraspTestConfig, apply_overrides({}, args.overrides), "--set")
     out = args.out or Path("out") / time.strftime("bench-data-%Y%m%d-%H%M%S")
     families = tuple(args.families.split(","))
     with worker_pool(args.workers) as pool:
         for phase, n in (("warm-up", 20), ("timed", args.candidates)):
-            preset = DataPreset(families=families, objects_per_family=1, candidates_per_object=n, seed=args.seed)
+            preset = DataPreset(families=families, objects_per_family=1, candidates_per_object=n, seed=args.seed,
+                                test=test)
             folder = out / phase
             shutil.rmtree(folder, ignore_errors=True)
             jobs = [(preset, i, f, folder) for i, f in object_plan(preset)]
@@ -165,7 +172,7 @@ def run_data(args) -> int:
     print(f"{'all':12s} {wall:8.2f} {total / wall:9.1f}   wall clock (the last objects leave workers idle)")
     print(f"{'all, busy':12s} {busy:8.2f} {total / busy:9.1f}   object seconds / workers (a long run's rate)")
     (out / "summary.json").write_text(json.dumps({"families": list(families), "candidates": args.candidates,
-                                                  "workers": args.workers, "seed": args.seed, "wall_s": wall,
+                                                  "workers": args.workers, "seed": args.seed, "test": asdict(test), "wall_s": wall,
                                                   "grasps_per_s": total / wall, "grasps_per_busy_s": total / busy,
                                                   "object_s": timings}, indent=2))
     return 0

@@ -227,6 +227,28 @@ def worker_pool(workers: int, ray_address: str | None = None):
     return Pool(processes=workers, ray_address=None if ray_address == "local" else ray_address)
 
 
+GROWABLE = ("objects_per_family", "random_urdfs", "meshes")  # preset keys a resumed dataset may grow by
+
+
+def _check_resume(saved: Path, preset: DataPreset) -> None:
+    """A dataset resumes only with the preset it was started with (it may grow by more
+    objects): another test, seed or candidate mix would mix two kinds of labels."""
+    if not saved.exists():
+        return
+    before, now = json.loads(saved.read_text()), json.loads(json.dumps(asdict(preset)))
+
+    def flat(d, prefix=""):
+        return {k2: v2 for k, v in d.items() if k not in GROWABLE
+                for k2, v2 in (flat(v, f"{prefix}{k}.").items() if isinstance(v, dict) else [(prefix + k, v)])}
+
+    a, b = flat(before), flat(now)
+    diff = sorted(k for k in a.keys() | b.keys() if a.get(k, "unset") != b.get(k, "unset"))
+    if diff:
+        shown = ", ".join(f"{k} {a.get(k, 'unset')} -> {b.get(k, 'unset')}" for k in diff)
+        raise ConfigError(f"'{saved.parent}' was started with another preset ({shown}); resume it with the "
+                          f"same preset or --set values, or generate into a new --out")
+
+
 def generate(preset: DataPreset, out: Path, workers: int = 1,
              progress: Callable[[int, int, float], None] | None = None, ray_address: str | None = None) -> dict:
     """Run (or resume) the whole job; returns the manifest. ``progress(done, total, rate)``
@@ -235,6 +257,7 @@ def generate(preset: DataPreset, out: Path, workers: int = 1,
     for k, path in enumerate(find_meshes(preset.meshes)):  # refuse a bad user mesh before any labelling
         load_user_object(path, k, preset.mesh_units, preset.mesh_repair)
     out.mkdir(parents=True, exist_ok=True)
+    _check_resume(out / "preset.json", preset)
     (out / "preset.json").write_text(json.dumps(asdict(preset), indent=2))
     plan = object_plan(preset)
     total = len(plan) * preset.candidates_per_object

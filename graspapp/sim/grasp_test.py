@@ -49,9 +49,15 @@ class GraspTestConfig:
     spawn_clearance: float = 0.002   # m the open gripper must keep from the object at spawn
                                      # (negative: penetration tolerated)
     friction: float = 1.0            # object and pads (ACRONYM used 1.0)
-    # Bullet's friction anchors stop contacts from drifting. Off, FleX agreement rose by
-    # 0.45-0.7 points (kappa +0.03-0.05) on two 4000-grasp samples; on by default because the
-    # shipped dataset, models and success figures were made with it (see README).
+    # Torsional friction about the contact normal (pads and object) and the object's rolling
+    # friction, in m. 0 is Bullet's default: 1e-3 / 1e-4 (the test until 2026-12-13) let a
+    # single contact point hold an object against turning, which FleX lets slip, and made
+    # the test 1.28x slower. 0 kept FleX agreement (80.0 %, kappa 0.398 and 75.0 %, 0.336 on two
+    # 4000-grasp samples, against 80.1 %, 0.375 and 74.5 %, 0.305) and 97 % of the labels.
+    spinning_friction: float = 0.0
+    rolling_friction: float = 0.0
+    # Bullet's friction anchors stop contacts from drifting. With torsional friction 0, off
+    # gave 79.2 %, kappa 0.400 and 75.2 %, 0.363 on the same two samples (see README).
     friction_anchor: bool = True
 
 
@@ -133,8 +139,8 @@ class GraspTester:
         self.body = pb.createMultiBody(self.obj.mass, col, -1, [0, 0, 0], [0, 0, 0, 1],
                                        baseInertialFramePosition=list(self.obj.com), **kw)
         self.body_start = pb.getBasePositionAndOrientation(self.body, **kw)
-        pb.changeDynamics(self.body, -1, lateralFriction=cfg.friction, spinningFriction=1e-3, rollingFriction=1e-4,
-                          **kw)
+        pb.changeDynamics(self.body, -1, lateralFriction=cfg.friction, spinningFriction=cfg.spinning_friction,
+                          rollingFriction=cfg.rolling_friction, **kw)
         self.surface = None
         if self.obj.surface_path is not None:
             scol = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self.obj.surface_path), meshScale=s,
@@ -145,7 +151,7 @@ class GraspTester:
         self.joints = [j for j in range(pb.getNumJoints(self.hand, **kw))
                        if pb.getJointInfo(self.hand, j, **kw)[2] == pb.JOINT_PRISMATIC]
         for j in self.joints:
-            pb.changeDynamics(self.hand, j, lateralFriction=cfg.friction, spinningFriction=1e-3,
+            pb.changeDynamics(self.hand, j, lateralFriction=cfg.friction, spinningFriction=cfg.spinning_friction,
                               frictionAnchor=cfg.friction_anchor, **kw)
         links = range(-1, pb.getNumJoints(self.hand, **kw))
         self.query_links = self.joints + [k for k in links if k not in self.joints]  # spawn checks: fingers first
