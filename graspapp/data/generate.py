@@ -235,13 +235,11 @@ def _check_resume(saved: Path, preset: DataPreset) -> None:
     objects): another test, seed or candidate mix would mix two kinds of labels."""
     if not saved.exists():
         return
-    before, now = json.loads(saved.read_text()), json.loads(json.dumps(asdict(preset)))
+    def flat(d: dict) -> dict:  # {"test": {"k": v}} -> {"test.k": v}, growable keys left out
+        out = {k: v for k, v in d.items() if k not in GROWABLE and k != "test"}
+        return out | {f"test.{k}": v for k, v in d.get("test", {}).items()}
 
-    def flat(d, prefix=""):
-        return {k2: v2 for k, v in d.items() if k not in GROWABLE
-                for k2, v2 in (flat(v, f"{prefix}{k}.").items() if isinstance(v, dict) else [(prefix + k, v)])}
-
-    a, b = flat(before), flat(now)
+    a, b = flat(json.loads(saved.read_text())), flat(json.loads(json.dumps(asdict(preset))))
     diff = sorted(k for k in a.keys() | b.keys() if a.get(k, "unset") != b.get(k, "unset"))
     if diff:
         shown = ", ".join(f"{k} {a.get(k, 'unset')} -> {b.get(k, 'unset')}" for k in diff)
