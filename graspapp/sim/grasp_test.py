@@ -52,13 +52,14 @@ class GraspTestConfig:
     # Torsional friction about the contact normal (pads and object) and the object's rolling
     # friction, in m. 0 is Bullet's default: 1e-3 / 1e-4 (the test until 2026-12-13) let a
     # single contact point hold an object against turning, which FleX lets slip, and made
-    # the test 1.28x slower. 0 kept FleX agreement (80.0 %, kappa 0.398 and 75.0 %, 0.336 on two
+    # the test 1.27x slower. 0 kept FleX agreement (80.0 %, kappa 0.398 and 75.0 %, 0.336 on two
     # 4000-grasp samples, against 80.1 %, 0.375 and 74.5 %, 0.305) and 97 % of the labels.
     spinning_friction: float = 0.0
     rolling_friction: float = 0.0
     # Bullet's friction anchors stop contacts from drifting. With torsional friction 0, off
     # gave 79.2 %, kappa 0.400 and 75.2 %, 0.363 on the same two samples (see README).
     friction_anchor: bool = True
+    cone_friction: bool = True       # Bullet's friction cone; False: its pyramid approximation
 
 
 @dataclass(frozen=True)
@@ -132,7 +133,7 @@ class GraspTester:
         kw, cfg = self.kw, self.cfg
         pb.resetSimulation(**kw)
         pb.setPhysicsEngineParameter(fixedTimeStep=DT, numSolverIterations=cfg.solver_iterations,
-                                     deterministicOverlappingPairs=1, **kw)
+                                     deterministicOverlappingPairs=1, enableConeFriction=int(cfg.cone_friction), **kw)
         s = [self.obj.scale] * 3
         col = pb.createCollisionShape(pb.GEOM_MESH, fileName=str(self.obj.collision_path), meshScale=s, **kw)
         # The mesh frame is the world frame; the base's inertial frame sits at the COM.
