@@ -41,7 +41,6 @@ class GraspTestConfig:
     finger_force: float = 40.0       # N per finger while closing and holding
     close_seconds: float = 0.3
     gravity: float = 9.81            # m/s^2 during shaking and lifting (0 = the paper's setting)
-    gravity_while_closing: bool = False
     shake_amplitude: float = 0.02    # m, along the gripper's X, then Y axis
     shake_frequency: float = 4.0     # Hz
     shake_cycles: int = 1            # per axis
@@ -221,8 +220,6 @@ class GraspTester:
         if self._collides():
             return GraspTestResult(False, True, 0.0, 0.0, 0.0, 0.0, self.gripper.max_width)
         T_rel0 = invert(self._pose(hand)) @ self._pose(body)
-        if cfg.gravity_while_closing:
-            pb.setGravity(0, 0, -cfg.gravity, **kw)
         pb.setJointMotorControlArray(hand, joints, pb.POSITION_CONTROL, targetPositions=[0.0, 0.0],
                                      forces=[cfg.finger_force] * 2, positionGains=[0.05] * 2, **kw)
         for _ in range(int(cfg.close_seconds / DT)):
