@@ -15,9 +15,9 @@ one torch thread), with ``--success SUMMARY`` adding the success column from a
 
 from __future__ import annotations
 
-from dataclasses import asdict
 import json
 import time
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
@@ -172,7 +172,8 @@ def run_data(args) -> int:
     print(f"{'all':12s} {wall:8.2f} {total / wall:9.1f}   wall clock (the last objects leave workers idle)")
     print(f"{'all, busy':12s} {busy:8.2f} {total / busy:9.1f}   object seconds / workers (a long run's rate)")
     (out / "summary.json").write_text(json.dumps({"families": list(families), "candidates": args.candidates,
-                                                  "workers": args.workers, "seed": args.seed, "test": asdict(test), "wall_s": wall,
+                                                  "workers": args.workers, "seed": args.seed, "test": asdict(test),
+                                                  "wall_s": wall,
                                                   "grasps_per_s": total / wall, "grasps_per_busy_s": total / busy,
                                                   "object_s": timings}, indent=2))
     return 0

@@ -235,6 +235,7 @@ def _check_resume(saved: Path, preset: DataPreset) -> None:
     objects): another test, seed or candidate mix would mix two kinds of labels."""
     if not saved.exists():
         return
+
     def flat(d: dict) -> dict:  # {"test": {"k": v}} -> {"test.k": v}, growable keys left out
         out = {k: v for k, v in d.items() if k not in GROWABLE and k != "test"}
         return out | {f"test.{k}": v for k, v in d.get("test", {}).items()}
