@@ -167,3 +167,13 @@ def test_user_meshes_join_the_dataset_with_units_and_checks(tmp_path):
     with pytest.raises(InputError, match="not watertight"):
         generate(DataPreset(families=("cube",), objects_per_family=1, meshes=(str(tmp_path / "tube.obj"),)), tmp_path / "y")
     assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()   # refused before any work
+
+
+def test_bench_data_times_a_test_setting(tmp_path):
+    from graspapp.cli.main import main
+
+    assert main(["bench", "data", "--families", "cube", "--candidates", "10", "--workers", "1",
+                 "--set", "spinning_friction=0.001", "--out", str(tmp_path)]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["test"]["spinning_friction"] == 0.001 and summary["grasps_per_s"] > 0
+    assert main(["bench", "data", "--families", "cube", "--set", "finger_newtons=3"]) == 2
