@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from graspapp.cli.common import Progress, add_config_args, pipeline_config
+from graspapp.cli.common import Progress, add_config_args, add_test_settings_arg, pipeline_config, test_settings
 
 STAGES = ("perceive", "generate", "rank", "plan")
 
@@ -54,8 +54,7 @@ def add_parser(sub) -> None:
     d.add_argument("--workers", type=int, default=2)
     d.add_argument("--seed", type=int, default=7)
     d.add_argument("--out", type=Path, default=None, help="folder for summary.json (and the scratch datasets)")
-    d.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="a grasp-test setting to time, e.g. --set solver_iterations=30 (the preset's [test] keys)")
+    add_test_settings_arg(d, "solver_iterations=30")
     d.set_defaults(func=run_data)
 
 
@@ -145,11 +144,9 @@ def run_data(args) -> int:
     the timed pass measures labelling alone."""
     import shutil
 
-    from graspapp.config import apply_overrides, from_dict
     from graspapp.data.generate import DataPreset, object_plan, timed_worker, worker_pool
-    from graspapp.sim.grasp_test import GraspTestConfig
 
-    test = from_dict(GraspTestConfig, apply_overrides({}, args.overrides), "--set")
+    test = test_settings(args)
     out = args.out or Path("out") / time.strftime("bench-data-%Y%m%d-%H%M%S")
     families = tuple(args.families.split(","))
     with worker_pool(args.workers) as pool:

@@ -20,6 +20,19 @@ def add_config_args(p) -> None:
                    help="override a config value, e.g. --set ranking.threshold=0.4 (repeatable)")
 
 
+def add_test_settings_arg(p, example: str) -> None:
+    """``--set KEY=VALUE`` for grasp-test settings (the data preset's ``[test]`` keys)."""
+    p.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+                   help=f"a grasp-test setting, e.g. --set {example} (the preset's [test] keys)")
+
+
+def test_settings(args):
+    """The ``GraspTestConfig`` of ``--set KEY=VALUE`` (unknown keys: a one-line error)."""
+    from graspapp.sim.grasp_test import GraspTestConfig
+
+    return from_dict(GraspTestConfig, apply_overrides({}, args.overrides), "--set")
+
+
 def pipeline_config(args, **flags) -> PipelineConfig:
     """Config file, then --set overrides, then explicit flags (``None`` = not given)."""
     path = args.config or (DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else None)

@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from graspapp.cli.common import DEFAULT_CONFIG
+from graspapp.cli.common import DEFAULT_CONFIG, add_test_settings_arg, test_settings
 from graspapp.config import apply_overrides, from_dict, read_toml
 from graspapp.errors import InputError
 
@@ -40,8 +40,7 @@ def add_parser(sub) -> None:
     v.add_argument("--seed", type=int, default=0)
     v.add_argument("--out", type=Path, help="write the report JSON here")
     v.add_argument("--workers", type=int, default=2, help="processes (files are labelled in parallel)")
-    v.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
-                   help="a grasp-test setting to calibrate, e.g. --set finger_force=20 (the preset's [test] keys)")
+    add_test_settings_arg(v, "finger_force=20")
     v.set_defaults(func=run_validate)
     r = dsub.add_parser("render", help="single-view partial clouds of a dataset's objects, with visible grasps")
     r.add_argument("folder", type=Path)
@@ -90,7 +89,6 @@ def _print_stats(objects: list[dict], splits: dict) -> None:
 def run_stats(args) -> int:
     if args.refresh:
         from graspapp.data.generate import DataPreset, write_manifest
-        from graspapp.config import from_dict
         preset = from_dict(DataPreset, json.loads((args.folder / "preset.json").read_text()), "preset.json")
         write_manifest(args.folder, preset)
     try:
@@ -107,11 +105,10 @@ def run_validate(args) -> int:
     import numpy as np
 
     from graspapp.data.validate import validate_against_flex
-    from graspapp.sim.grasp_test import GraspTestConfig
 
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1, got {args.workers}")
-    cfg = from_dict(GraspTestConfig, apply_overrides({}, args.overrides), "--set")
+    cfg = test_settings(args)
     files = sorted(args.acronym.glob("*.h5"))
     if not files:
         raise InputError(f"no .h5 files in '{args.acronym}'")

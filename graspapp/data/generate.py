@@ -230,9 +230,10 @@ def worker_pool(workers: int, ray_address: str | None = None):
 GROWABLE = ("objects_per_family", "random_urdfs", "meshes")  # preset keys a resumed dataset may grow by
 
 
-def _check_resume(saved: Path, preset: DataPreset) -> None:
-    """A dataset resumes only with the preset it was started with (it may grow by more
-    objects): another test, seed or candidate mix would mix two kinds of labels."""
+def _check_resume(saved: Path, preset: dict) -> None:
+    """A dataset resumes only with the preset (``asdict`` as JSON) it was started with (it
+    may grow by more objects): another test, seed or candidate mix would mix two kinds of
+    labels."""
     if not saved.exists():
         return
 
@@ -240,7 +241,7 @@ def _check_resume(saved: Path, preset: DataPreset) -> None:
         out = {k: v for k, v in d.items() if k not in GROWABLE and k != "test"}
         return out | {f"test.{k}": v for k, v in d.get("test", {}).items()}
 
-    a, b = flat(json.loads(saved.read_text())), flat(json.loads(json.dumps(asdict(preset))))
+    a, b = flat(json.loads(saved.read_text())), flat(preset)
     diff = sorted(k for k in a.keys() | b.keys() if a.get(k, "unset") != b.get(k, "unset"))
     if diff:
         shown = ", ".join(f"{k} {a.get(k, 'unset')} -> {b.get(k, 'unset')}" for k in diff)
@@ -256,8 +257,9 @@ def generate(preset: DataPreset, out: Path, workers: int = 1,
     for k, path in enumerate(find_meshes(preset.meshes)):  # refuse a bad user mesh before any labelling
         load_user_object(path, k, preset.mesh_units, preset.mesh_repair)
     out.mkdir(parents=True, exist_ok=True)
-    _check_resume(out / "preset.json", preset)
-    (out / "preset.json").write_text(json.dumps(asdict(preset), indent=2))
+    text = json.dumps(asdict(preset), indent=2)
+    _check_resume(out / "preset.json", json.loads(text))
+    (out / "preset.json").write_text(text)
     plan = object_plan(preset)
     total = len(plan) * preset.candidates_per_object
     pending = [(preset, i, f, out) for i, f in plan if not h5_path(out, f, i).exists()]
