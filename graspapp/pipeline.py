@@ -19,8 +19,9 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from graspapp.errors import InputError
+from graspapp.errors import ConfigError, InputError
 from graspapp.generators import make_generator
+from graspapp.generators.base import REGISTRY as GENERATORS
 from graspapp.geometry.gripper import change_gripper
 from graspapp.geometry.se3 import look_at, rot_z
 from graspapp.motion.collision import CollisionWorld, Mode
@@ -28,6 +29,8 @@ from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.pick_planner import PickPlanner, PlannerConfig, PlanOutcome
 from graspapp.perception import PerceptionConfig, PerceptionResult, observation_to_cloud
 from graspapp.ranking import FilterReport, filter_grasps, make_ranker
+from graspapp.ranking.rankers import REGISTRY as RANKERS, default_threshold
+from graspapp.registry import Registry
 from graspapp.robots import load_gripper, load_robot
 from graspapp.types import GraspSet, Observation, StageResult
 
@@ -36,16 +39,28 @@ from graspapp.types import GraspSet, Observation, StageResult
 class GeneratorConfig:
     name: str = "graspldm"
     num_grasps: int = 100
-    options: dict = field(default_factory=dict)   # backend options (e.g. path, command)
+    # per backend: {"graspldm": {"sampler": "ddim"}, "file": {"path": "g.npz"}}; the chosen
+    # backend takes its own table over its defaults (`graspapp list generators`)
+    options: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        if not 1 <= self.num_grasps <= 10_000:
+            raise ConfigError(f"generator.num_grasps must be 1-10000, got {self.num_grasps}")
 
 
 @dataclass(frozen=True)
 class RankingConfig:
     name: str = "classifier"
-    threshold: float = 0.5
+    threshold: float | None = None  # None: the ranker's own (classifier 0.5, analytic 0.3)
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
-    options: dict = field(default_factory=dict)  # ranker-specific (classifier: weights)
+    options: dict = field(default_factory=dict)  # per ranker, like generator.options
+
+    def __post_init__(self):
+        if self.threshold is not None and not 0.0 <= self.threshold <= 1.0:
+            raise ConfigError(f"ranking.threshold must be in [0, 1] (scores are), got {self.threshold}")
+        if not -1.0 <= self.max_approach_up <= 1.0:
+            raise ConfigError(f"ranking.max_approach_up is a z component in [-1, 1], got {self.max_approach_up}")
 
 
 @dataclass(frozen=True)
@@ -62,6 +77,17 @@ class PipelineConfig:
     perception: PerceptionConfig = PerceptionConfig()
     planner: PlannerConfig = PlannerConfig()
     sim: SimConfig = SimConfig()
+
+
+def backend_options(registry: Registry, table: dict, chosen: str, where: str) -> dict:
+    """The options of backend ``chosen`` from a per-backend ``table``; every table is
+    checked (a misspelt backend or option is an error even when another one is chosen)."""
+    for name, opts in table.items():
+        if name not in registry.names() or not isinstance(opts, dict):
+            raise ConfigError(f"{where} is one table per {registry.kind}, e.g. {where}.{chosen}.KEY=VALUE; "
+                              f"'{name}' is not a {registry.kind} (valid: {', '.join(registry.names())})")
+        registry.check_options(name, opts)
+    return table.get(chosen, {})
 
 
 @dataclass(frozen=True)
@@ -86,8 +112,13 @@ class Pipeline:
         self.gripper = self.robot.gripper
         self.kin = Kinematics(self.robot)
         self.world = CollisionWorld(self.kin)
-        self.generator = make_generator(cfg.generator.name, gripper=self.gripper, **cfg.generator.options)
-        self.ranker = make_ranker(cfg.ranking.name, gripper=self.gripper, **cfg.ranking.options)
+        self.generator = make_generator(cfg.generator.name, gripper=self.gripper,
+                                        **backend_options(GENERATORS, cfg.generator.options, cfg.generator.name,
+                                                          "generator.options"))
+        self.ranker = make_ranker(cfg.ranking.name, gripper=self.gripper,
+                                  **backend_options(RANKERS, cfg.ranking.options, cfg.ranking.name, "ranking.options"))
+        self.threshold = (cfg.ranking.threshold if cfg.ranking.threshold is not None
+                          else default_threshold(cfg.ranking.name))
         self.planner = PickPlanner(self.kin, self.world, cfg.planner)
 
     def add_workcell_boxes(self, boxes) -> None:
@@ -121,7 +152,7 @@ class Pipeline:
         rc = self.cfg.ranking
         limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up)
                   if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
-        kept, report = filter_grasps(scored, perc.cloud_world, self.gripper, threshold=rc.threshold, **limits)
+        kept, report = filter_grasps(scored, perc.cloud_world, self.gripper, threshold=self.threshold, **limits)
         ranked = kept.sorted()
         status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
         stages.append(StageResult("rank", status, time.perf_counter() - t,

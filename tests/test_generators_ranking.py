@@ -20,7 +20,7 @@ class FakeGenerator(GraspGenerator):
 
     name = "fake"
 
-    def __init__(self, gripper, **_):
+    def __init__(self, gripper):
         self.gripper = gripper
 
     def generate(self, cloud, num_grasps, *, seed, observation=None):
@@ -30,7 +30,7 @@ class FakeGenerator(GraspGenerator):
         return GraspSet(poses, np.full(num_grasps, 0.05), rng.uniform(size=num_grasps), cloud.frame, self.gripper.name)
 
 
-register_generator("fake")(lambda gripper, **o: FakeGenerator(gripper, **o))
+register_generator("fake")(FakeGenerator)
 
 
 @pytest.fixture
@@ -107,10 +107,23 @@ def test_antipodal_grasps_straddle_the_box(cloud, box_scene):
 
 @pytest.mark.parametrize("name", list_rankers())
 def test_ranker_contract(name, cloud):
+    """Scores in [0, 1], one per grasp, poses untouched; a ranker that scores grasps itself
+    puts grasps on the box above the same grasps moved 4 cm off it or 3 cm into it."""
     pc, _ = cloud
-    g = make_generator("antipodal", gripper=GRIPPER).generate(pc, 30, seed=0)
-    s = make_ranker(name, gripper=GRIPPER).score(pc, g)
-    assert len(s) == len(g) and np.isfinite(s.scores).all()
+    good = make_generator("antipodal", gripper=GRIPPER).generate(pc, 30, seed=0)
+    off, into = good.poses.copy(), good.poses.copy()
+    off[:, :3, 3] += off[:, :3, 0] * 0.04          # along the closing axis: a finger in the box
+    into[:, :3, 3] += into[:, :3, 2] * 0.03        # along the approach: the palm in the box
+    bad = GraspSet(np.concatenate([off, into]), np.tile(good.widths, 2), np.tile(good.scores, 2), good.frame,
+                   good.gripper)
+    ranker = make_ranker(name, gripper=GRIPPER)
+    s, b = ranker.score(pc, good), ranker.score(pc, bad)
+    assert len(s) == len(good) and np.array_equal(s.poses, good.poses)
+    assert np.all((s.scores >= 0) & (s.scores <= 1))
+    if name == "generator":  # keeps the backend's own scores
+        assert np.array_equal(s.scores, good.scores)
+    else:
+        assert np.median(s.scores) > np.median(b.scores) + 0.2, (np.median(s.scores), np.median(b.scores))
 
 
 def test_analytic_ranker_zeroes_colliding_grasps(cloud):
@@ -134,15 +147,29 @@ def test_filters_count_every_reason(cloud):
 
 
 def test_file_grasps_for_another_gripper_keep_their_centres(tmp_path, cloud):
+    """Franka-hand grasps in a file, run on the UR10e's pinch gripper: the pipeline moves
+    them keeping each grasp centre and the axes, whatever the orientation."""
+    from scipy.spatial.transform import Rotation
+
     from graspapp.geometry.gripper import grasp_centres
-    pc, _ = cloud
+    from graspapp.pipeline import Pipeline, PipelineConfig
+    from graspapp.perception import observation_to_cloud
+
+    pc, obs = cloud
     path = tmp_path / "franka.npz"
-    poses = np.tile(np.eye(4), (3, 1, 1))
-    np.savez(path, poses=poses, widths=np.full(3, 0.04), frame="camera", gripper="franka_hand")
+    poses = np.tile(np.eye(4), (5, 1, 1))
+    poses[:, :3, :3] = Rotation.random(5, random_state=1).as_matrix()
+    poses[:, :3, 3] = np.random.default_rng(1).uniform(-0.1, 0.1, (5, 3)) + [0, 0, 0.5]
+    np.savez(path, poses=poses, widths=np.full(5, 0.04), frame="camera", gripper="franka_hand")
     pinch = load_gripper("pinch_85")
     g = make_generator("file", gripper=pinch, path=str(path)).generate(pc, 5, seed=0)
     assert g.gripper == "franka_hand"  # the pipeline converts to the robot's gripper
-    assert np.allclose(grasp_centres(g.poses, GRIPPER), [0, 0, 0.1034])
+    pipe = Pipeline(PipelineConfig(robot="ur10e", generator=PipelineConfig().generator.__class__(name="antipodal")))
+    world = pipe.to_world(g, observation_to_cloud(obs))
+    assert world.gripper == "pinch_85" and pinch.grasp_depth != GRIPPER.grasp_depth
+    expected = (obs.T_world_cam @ np.c_[grasp_centres(poses, GRIPPER), np.ones(5)].T).T[:, :3]
+    assert np.allclose(grasp_centres(world.poses, pinch), expected, atol=1e-9)
+    assert np.allclose(world.poses[:, :3, :3], obs.T_world_cam[:3, :3] @ poses[:, :3, :3], atol=1e-9)
 
 
 def test_rankers_resolve_in_a_fresh_process_and_errors_pickle():

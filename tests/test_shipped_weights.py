@@ -7,7 +7,7 @@ import trimesh
 
 from graspapp.data.render import render_views
 from graspapp.generators import make_generator
-from graspapp.generators.learned import WEIGHTS_DIR, list_weights
+from graspapp.models.checkpoint import WEIGHTS_DIR, list_weights
 from graspapp.geometry.gripper import grasp_centres
 from graspapp.ranking import make_ranker
 from graspapp.robots import load_gripper

@@ -119,7 +119,8 @@ def test_cli_grasp_on_a_capture(capture, tmp_path):
     g = np.load(out)
     assert str(g["frame"]) == "world"
     tcp = g["poses"][:, :3, 3] + g["poses"][:, :3, 2] * 0.1034
-    assert np.abs(tcp - [0, 0, 0.05]).max() < 0.08  # world-frame grasps sit on the box
+    # world-frame grasp centres on the 6 x 4 x 10 cm box (half extents + 1.5 cm of pad depth)
+    assert np.all(np.abs(tcp - [0, 0, 0.05]) <= np.array([0.03, 0.02, 0.05]) + 0.015)
 
 
 def test_cli_grasp_bad_inputs(capture, tmp_path):

@@ -57,9 +57,9 @@ def test_config_unknown_key_lists_valid_ones():
 def test_config_overrides_and_types(tmp_path):
     p = tmp_path / "c.toml"
     p.write_text("robot = 'ur10e'\n[ranking]\nthreshold = 0.4\n")
-    cfg = load_config(PipelineConfig, p, ["ranking.threshold=0.6", "generator.options.path=g.npz"])
+    cfg = load_config(PipelineConfig, p, ["ranking.threshold=0.6", "generator.options.file.path=g.npz"])
     assert cfg.robot == "ur10e" and cfg.ranking.threshold == 0.6
-    assert cfg.generator.options == {"path": "g.npz"}
+    assert cfg.generator.options == {"file": {"path": "g.npz"}}
     with pytest.raises(ConfigError, match="number"):
         from_dict(PipelineConfig, apply_overrides({}, ["ranking.threshold=high"]))
     assert dataclasses.asdict(cfg)["planner"]["pregrasp_offset"] == 0.10

@@ -43,6 +43,7 @@ def _chunks(idx: np.ndarray):
     return (c for c in np.array_split(idx, max(1, len(idx) // CHUNK)) if len(c))
 
 
+@register_generator("antipodal")
 class AntipodalGenerator(GraspGenerator):
     name = "antipodal"
     deterministic = True
@@ -169,8 +170,3 @@ def _diverse(T: np.ndarray, score: np.ndarray, k: int, depth: float, dist: float
                 continue
         kept.append(i)
     return np.array(kept + skipped[: k - len(kept)], dtype=int)
-
-
-@register_generator("antipodal")
-def _factory(gripper: GripperSpec, **options) -> AntipodalGenerator:
-    return AntipodalGenerator(gripper, **options)

@@ -7,7 +7,8 @@ graspapp gripper convention (see ``graspapp.geometry.gripper``)::
 
 ``observation`` (the masked RGB-D capture the cloud came from) is there for backends that
 want the image; most ignore it. It may return fewer than ``num_grasps`` (an analytic method can run out of candidates) but
-never more. Backends register a factory ``factory(gripper: GripperSpec, **options)``.
+never more. Backends register a class or factory ``factory(gripper: GripperSpec, *, option=default, ...)``:
+its keyword parameters are the backend's options (``graspapp list generators`` shows them).
 
 Example::
 
@@ -23,7 +24,7 @@ from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, Observation, PointCloud
 
-REGISTRY: Registry["GraspGenerator"] = Registry("generator")
+REGISTRY: Registry["GraspGenerator"] = Registry("generator", builtins=("graspapp.generators",))
 
 
 class GraspGenerator(ABC):

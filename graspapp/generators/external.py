@@ -11,7 +11,7 @@ Grasp NPZ format (read by both, written by ``graspapp grasp``):
 write the grasp NPZ to ``{output}``. A model living in its own environment is one flag away::
 
     graspapp trial --generator external \\
-        --set 'generator.options.command=conda run -n cgn python infer.py {input} {output}'
+        --set 'generator.options.external.command=conda run -n cgn python infer.py {input} {output}'
 """
 
 from __future__ import annotations
@@ -56,12 +56,13 @@ def read_grasp_npz(path: str | Path, gripper: GripperSpec) -> GraspSet:
     return GraspSet(poses, widths, scores, frame, for_gripper.name)
 
 
+@register_generator("file")
 class FileGenerator(GraspGenerator):
     name = "file"
 
     def __init__(self, gripper: GripperSpec, path: str | None = None):
         if not path:
-            raise InputError("the file generator needs a path: --set generator.options.path=grasps.npz")
+            raise InputError("the file generator needs a path: --set generator.options.file.path=grasps.npz")
         self.gripper, self.path = gripper, Path(path)
         if not self.path.exists():
             raise InputError(f"grasp file '{self.path}' does not exist")
@@ -72,6 +73,7 @@ class FileGenerator(GraspGenerator):
         return grasps.select(np.arange(min(num_grasps, len(grasps))))
 
 
+@register_generator("external")
 class ExternalGenerator(GraspGenerator):
     name = "external"
     deterministic = False  # whatever the program does
@@ -79,7 +81,7 @@ class ExternalGenerator(GraspGenerator):
     def __init__(self, gripper: GripperSpec, command: str | None = None, timeout: float = 120.0):
         if not command or "{input}" not in command or "{output}" not in command:
             raise InputError("the external generator needs a command with {input} and {output}: "
-                             "--set 'generator.options.command=python my_model.py {input} {output}'")
+                             "--set 'generator.options.external.command=python my_model.py {input} {output}'")
         self.gripper, self.command, self.timeout = gripper, command, timeout
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
@@ -108,13 +110,3 @@ class ExternalGenerator(GraspGenerator):
                 raise GraspAppError(f"external generator wrote no grasps to {{output}}: {cmd}")
             grasps = read_grasp_npz(out, self.gripper)
         return grasps.select(np.arange(min(num_grasps, len(grasps))))
-
-
-@register_generator("file")
-def _file(gripper: GripperSpec, **options) -> FileGenerator:
-    return FileGenerator(gripper, **options)
-
-
-@register_generator("external")
-def _external(gripper: GripperSpec, **options) -> ExternalGenerator:
-    return ExternalGenerator(gripper, **options)

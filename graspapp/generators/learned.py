@@ -1,5 +1,6 @@
-"""The learned backends: ``graspldm`` (latent diffusion), ``graspvae`` (same weights, latents
-drawn from the VAE prior N(0, I), no diffusion) and the ``classifier`` ranker.
+"""The learned generators: ``graspldm`` (latent diffusion) and ``graspvae`` (same weights,
+latents drawn from the VAE prior N(0, I), no diffusion). The ``classifier`` ranker on the
+same weights is ``graspapp.ranking.classifier``.
 
 Weights are a run folder of ``graspapp train`` (``vae.*``, ``ddm.*``, optional ``task.*``
 and ``classifier.*``) or the name of one shipped in ``graspapp/weights/`` (see
@@ -22,13 +23,10 @@ guidance on all.
 Example::
 
     gen = make_generator("graspldm", gripper=g, sampler="dpmsolver++")
-    ranked = make_ranker("classifier", gripper=g).score(cloud, gen.generate(cloud, 100, seed=0))
+    grasps = gen.generate(cloud, 100, seed=0)   # in the cloud's frame, for the Franka hand
 """
 
 from __future__ import annotations
-
-from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -36,46 +34,17 @@ import torch
 from graspapp.errors import InputError
 from graspapp.generators.base import GraspGenerator, register_generator
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, decode_grasps
-from graspapp.geometry.gripper import change_gripper
-from graspapp.models.checkpoint import load_part
-from graspapp.ranking.rankers import GraspRanker, register_ranker
+from graspapp.models.checkpoint import DEFAULT_WEIGHTS, load_models, resolve_weights
+from graspapp.perception.cloud import model_input_points
 from graspapp.robots import GripperSpec, load_gripper
 from graspapp.types import GraspSet, Observation, PointCloud
 
-WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
-DEFAULT_WEIGHTS = "graspldm_single"
 TASKS = ("top", "body", "bottom")
 SAMPLERS = ("ddpm", "ddim", "dpmsolver++", "unipc")
 MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are for
 TASK_GUIDANCE = 2.0  # classifier-free guidance scale of task sampling (README: precision by scale)
 SHAPE_GUIDANCE = 3.0  # classifier-free guidance scale on the shape (README: success and EMD by scale)
 SHAPE_GUIDANCE_T_MAX = 300  # ... applied on timesteps t < 300 only: as good as all 1000, at 30 % of the cost
-
-
-def list_weights() -> list[str]:
-    return sorted(p.name for p in WEIGHTS_DIR.iterdir() if (p / "vae.json").exists()) if WEIGHTS_DIR.is_dir() else []
-
-
-def resolve_weights(weights: str | Path) -> Path:
-    path = Path(weights).expanduser()
-    if (path / "vae.json").exists() or (path / "classifier.json").exists():
-        return path
-    if (WEIGHTS_DIR / str(weights)).is_dir():
-        return WEIGHTS_DIR / str(weights)
-    raise InputError(f"no weights '{weights}': give a `graspapp train` run folder or one of "
-                     f"{list_weights() or '(none shipped in this install)'}")
-
-
-load_models = lru_cache(maxsize=8)(load_part)  # (module, card) per (run, part), shared by instances
-
-
-def _subsample(cloud: PointCloud, n: int, seed: int) -> np.ndarray:
-    if len(cloud) < 32:
-        raise InputError(f"the cloud has {len(cloud)} points; the learned models need at least 32")
-    if not np.isfinite(cloud.points).all():
-        raise InputError("the cloud has NaN or infinite points; mask them out before generation")
-    rng = np.random.default_rng(seed)
-    return cloud.points[rng.choice(len(cloud), n, replace=len(cloud) < n)]
 
 
 class LatentGraspGenerator(GraspGenerator):
@@ -122,7 +91,7 @@ class LatentGraspGenerator(GraspGenerator):
                 raise InputError("task-conditioned grasps need to know which way is up: pass the observation "
                                  "(its camera pose) or give the cloud in a z-up frame")
             R_up = observation.T_world_cam[:3, :3]
-        pts = _subsample(cloud, self.num_points, seed) @ R_up.T
+        pts = model_input_points(cloud, self.num_points, seed) @ R_up.T
         centroid = pts.mean(axis=0)
         g = torch.Generator().manual_seed(seed)
         with torch.no_grad():
@@ -146,39 +115,15 @@ class LatentGraspGenerator(GraspGenerator):
         return grasps.transformed(T_cloud_up, cloud.frame)
 
 
-class ClassifierRanker(GraspRanker):
-    """Success probabilities from the GraspClassifier (grasps converted to its gripper)."""
-
-    name = "classifier"
-
-    def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, num_points: int = 1024,
-                 batch: int = 256, seed: int = 0):
-        self.gripper, self.run = gripper, resolve_weights(weights)
-        self.model, card = load_models(self.run, "classifier")
-        self.model_gripper = load_gripper(card["classifier"]["gripper"])
-        self.num_points, self.batch, self.seed = num_points, batch, seed
-
-    def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
-        if cloud.frame != grasps.frame:
-            raise InputError(f"cloud frame '{cloud.frame}' and grasp frame '{grasps.frame}' differ")
-        if len(grasps) == 0:
-            return grasps
-        poses = grasps.poses
-        if grasps.gripper != self.model_gripper.name:
-            poses = change_gripper(poses, load_gripper(grasps.gripper), self.model_gripper)
-        pts = _subsample(cloud, self.num_points, self.seed)
-        c = pts.mean(axis=0)
-        rel = poses.copy()
-        rel[:, :3, 3] -= c
-        x = torch.as_tensor(pts - c, dtype=torch.float32)[None]
-        probs = []
-        with torch.no_grad():
-            for k in range(0, len(rel), self.batch):
-                T = torch.as_tensor(rel[k:k + self.batch], dtype=torch.float32)[None]
-                probs.append(torch.sigmoid(self.model(x, T))[0].double().numpy())
-        return grasps.with_scores(np.concatenate(probs))
+@register_generator("graspldm")
+def _graspldm(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim", steps: int | None = None,
+              task: str | None = None, guidance: float | None = None, guidance_t_max: int | None = None,
+              num_points: int = 1024, threads: int = 1) -> LatentGraspGenerator:
+    return LatentGraspGenerator(gripper, weights, sampler, steps, task, num_points, threads, diffusion=True,
+                                guidance=guidance, guidance_t_max=guidance_t_max)
 
 
-register_generator("graspldm")(lambda gripper, **o: LatentGraspGenerator(gripper, diffusion=True, **o))
-register_generator("graspvae")(lambda gripper, **o: LatentGraspGenerator(gripper, diffusion=False, **o))
-register_ranker("classifier")(lambda gripper, **o: ClassifierRanker(gripper, **o))
+@register_generator("graspvae")
+def _graspvae(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, num_points: int = 1024,
+              threads: int = 1) -> LatentGraspGenerator:
+    return LatentGraspGenerator(gripper, weights, num_points=num_points, threads=threads, diffusion=False)

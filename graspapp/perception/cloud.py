@@ -95,3 +95,14 @@ def observation_to_cloud(obs: Observation, cfg: PerceptionConfig = PerceptionCon
     cloud_cam = PointCloud(np.asarray(pcd.points), "camera", np.asarray(pcd.normals))
     return PerceptionResult(cloud_cam=cloud_cam, cloud_world=cloud_cam.transformed(obs.T_world_cam, "world"),
                             T_world_cam=obs.T_world_cam, mask_pixels=n_mask, valid_pixels=n_valid)
+
+
+def model_input_points(cloud: PointCloud, n: int, seed: int) -> np.ndarray:
+    """``n`` points of ``cloud`` drawn at random (seeded; with repeats when it has fewer):
+    the fixed-size input of the learned models. (n, 3) metres, the cloud's frame."""
+    if len(cloud) < 32:
+        raise InputError(f"the cloud has {len(cloud)} points; the learned models need at least 32")
+    if not np.isfinite(cloud.points).all():
+        raise InputError("the cloud has NaN or infinite points; mask them out before generation")
+    rng = np.random.default_rng(seed)
+    return cloud.points[rng.choice(len(cloud), n, replace=len(cloud) < n)]

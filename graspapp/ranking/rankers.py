@@ -24,11 +24,12 @@ from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, PointCloud
 
-REGISTRY: Registry["GraspRanker"] = Registry("ranker", builtins="graspapp.generators.learned")  # `classifier`
+REGISTRY: Registry["GraspRanker"] = Registry("ranker", builtins=("graspapp.ranking.classifier",))
 
 
 class GraspRanker(ABC):
     name = "?"
+    default_threshold = 0.0  # scores below are dropped unless ranking.threshold says otherwise
 
     @abstractmethod
     def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet: ...
@@ -42,8 +43,15 @@ def make_ranker(name: str, gripper: GripperSpec, **options) -> GraspRanker:
     return REGISTRY.make(name, gripper=gripper, **options)
 
 
+def default_threshold(name: str) -> float:
+    """The threshold ranker ``name`` is meant to be used with (its scores' scale)."""
+    return REGISTRY._factory(name).default_threshold
+
+
+@register_ranker("analytic")
 class AnalyticRanker(GraspRanker):
     name = "analytic"
+    default_threshold = 0.3
 
     def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005):
         self.gripper, self.fill_points, self.contact_band = gripper, fill_points, contact_band
@@ -83,6 +91,7 @@ class AnalyticRanker(GraspRanker):
         return grasps.with_scores(scores)
 
 
+@register_ranker("generator")
 class GeneratorScoreRanker(GraspRanker):
     name = "generator"
 
@@ -92,6 +101,3 @@ class GeneratorScoreRanker(GraspRanker):
     def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
         return grasps
 
-
-register_ranker("analytic")(lambda gripper, **o: AnalyticRanker(gripper, **o))
-register_ranker("generator")(lambda gripper, **o: GeneratorScoreRanker(gripper, **o))

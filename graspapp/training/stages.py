@@ -44,7 +44,7 @@ from torch import nn
 from graspapp.config import to_dict
 from graspapp.errors import ConfigError, InputError
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
-from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from, unfinished
+from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from
 from graspapp.models.classifier import GraspClassifier, gripper_points
 from graspapp.models.graspldm import WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
 from graspapp.training.datasets import GraspDataset
@@ -333,10 +333,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
     if stage in ("ddm", "task"):
         if cfg.ddm_latents not in ("sample", "mean"):
             raise ConfigError(f"ddm_latents must be 'sample' or 'mean', got '{cfg.ddm_latents}'")
-        vae, vae_card = load_part(run, "vae")
-        if unfinished(vae_card):
-            raise InputError(f"the VAE in '{run}' is unfinished ({unfinished(vae_card)}); "
-                             f"finish it first: `graspapp train vae --out {run}` resumes it")
+        vae, vae_card = load_part(run, "vae")  # refuses an unfinished VAE
         vae.to(device)
         # the VAE's fields from its card (the denoiser must match the VAE it samples for),
         # the diffusion and denoiser fields from this config

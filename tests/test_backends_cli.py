@@ -1,0 +1,123 @@
+"""Every registered generator and ranker runs from the CLI on a rendered capture with its
+own defaults, and a misspelt backend option is a one-line error listing the valid ones."""
+
+import json
+import subprocess
+import sys
+import textwrap
+
+import cv2
+import numpy as np
+import pytest
+
+from graspapp.config import from_dict
+from graspapp.errors import ConfigError
+from graspapp.pipeline import Pipeline, PipelineConfig
+
+
+def graspapp(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "graspapp.cli.main", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd, timeout=600)
+
+
+def listed(what: str) -> list[str]:
+    r = graspapp("list", what)
+    assert r.returncode == 0, r.stderr
+    (line,) = r.stdout.strip().splitlines()
+    return line.split(":", 1)[1].strip().split(", ")
+
+
+@pytest.fixture(scope="module")
+def capture(tmp_path_factory):
+    """depth / mask / intrinsics / pose files of a rendered box, and a grasp NPZ for `file`."""
+    import pybullet as pb
+
+    from conftest import CAMERA
+    from graspapp.geometry.se3 import look_at
+    from graspapp.sim.camera import render
+
+    d = tmp_path_factory.mktemp("capture")
+    client = pb.connect(pb.DIRECT)
+    col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.03, 0.02, 0.05], physicsClientId=client)
+    body = pb.createMultiBody(0, col, -1, [0, 0, 0.05], physicsClientId=client)
+    frame = render(client, look_at(eye=[-0.42, 0.1, 0.47], target=[0, 0, 0.05]), CAMERA)
+    pb.disconnect(client)
+    cv2.imwrite(str(d / "depth.png"), np.round(frame.depth * 1000).astype(np.uint16))
+    cv2.imwrite(str(d / "mask.png"), (frame.labels == body).astype(np.uint8) * 255)
+    (d / "K.json").write_text(json.dumps(frame.intrinsics.to_dict()))
+    (d / "pose.json").write_text(json.dumps({"T_world_cam": frame.T_world_cam.tolist()}))
+    args = ["--depth", d / "depth.png", "--mask", d / "mask.png", "--intrinsics", d / "K.json",
+            "--camera-pose", d / "pose.json"]
+    r = graspapp("grasp", *args, "--generator", "antipodal", "--ranker", "analytic", "--out", d / "seed.npz")
+    assert r.returncode == 0, r.stderr
+    # an "external" program: reads the observation NPZ, writes grasps (here: the seed file's)
+    (d / "ext.py").write_text(textwrap.dedent(f"""
+        import sys, numpy as np
+        obs = np.load(sys.argv[1])
+        assert obs["points"].shape[1] == 3
+        g = dict(np.load({str(d / 'seed.npz')!r}))
+        np.savez(sys.argv[2], poses=g["poses"], widths=g["widths"], frame=g["frame"])
+    """))
+    return d, args
+
+
+# options a backend cannot run without; every other registered backend must run on its defaults
+REQUIRED = {"file": lambda d: [f"generator.options.file.path={d / 'seed.npz'}"],
+            "external": lambda d: [f"generator.options.external.command={sys.executable} {d / 'ext.py'} "
+                                   "{input} {output}"]}
+
+
+@pytest.mark.parametrize("generator", listed("generators"))
+def test_every_generator_runs_from_the_cli(generator, capture, tmp_path):
+    d, args = capture
+    sets = sum((["--set", s] for s in REQUIRED.get(generator, lambda d: [])(d)), [])
+    out = tmp_path / "g.npz"
+    r = graspapp("grasp", *args, "--generator", generator, "--ranker", "analytic", *sets, "--out", out)
+    assert r.returncode == 0, r.stderr
+    g = np.load(out)
+    assert str(g["frame"]) == "world" and len(g["poses"]) > 0
+    tcp = g["poses"][:, :3, 3] + g["poses"][:, :3, 2] * 0.1034  # FR3's Franka hand
+    assert np.all(np.abs(tcp - [0, 0, 0.05]) <= np.array([0.03, 0.02, 0.05]) + 0.02), generator
+
+
+@pytest.mark.parametrize("ranker", listed("rankers"))
+def test_every_ranker_runs_from_the_cli(ranker, capture, tmp_path):
+    d, args = capture
+    out = tmp_path / "g.npz"
+    r = graspapp("grasp", *args, "--generator", "antipodal", "--ranker", ranker, "--out", out)
+    assert r.returncode == 0, r.stderr
+    g = np.load(out)
+    assert len(g["poses"]) > 0 and np.all(np.diff(g["scores"]) <= 0)  # ranked best first
+
+
+def test_a_trial_with_the_baseline_takes_its_own_defaults(tmp_path):
+    """The README's baseline: another generator and ranker, no other flag."""
+    r = graspapp("trial", "--object", "cube_5cm", "--trials", "1", "--generator", "antipodal",
+                 "--ranker", "analytic", "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((tmp_path / "trials.jsonl").read_text())
+    assert rec["generator"] == "antipodal" and rec["ranker"] == "analytic"
+
+
+@pytest.mark.parametrize("override, message", [
+    ("generator.options.graspldm.samplr=ddpm", "generator 'graspldm' has no option samplr; valid: weights, sampler"),
+    ("generator.options.sampler=ddpm", "generator.options is one table per generator"),
+    ("generator.options.grasplm.sampler=ddpm", "'grasplm' is not a generator"),
+    ("ranking.options.analytic.weights=x", "ranker 'analytic' has no option weights; valid: fill_points"),
+])
+def test_unknown_backend_options_are_one_line_errors(override, message, tmp_path):
+    r = graspapp("trial", "--object", "cube_5cm", "--set", override, "--out", tmp_path)
+    assert r.returncode == 2 and message in r.stderr, r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "trials.jsonl").exists()
+
+
+def test_each_ranker_brings_its_threshold():
+    assert Pipeline(from_dict(PipelineConfig, {"ranking": {"name": "analytic"},
+                                               "generator": {"name": "antipodal"}})).threshold == 0.3
+    assert Pipeline(from_dict(PipelineConfig, {"generator": {"name": "antipodal"}})).threshold == 0.5
+    assert Pipeline(from_dict(PipelineConfig, {"ranking": {"threshold": 0.7},
+                                               "generator": {"name": "antipodal"}})).threshold == 0.7
+    with pytest.raises(ConfigError, match="threshold must be in"):
+        from_dict(PipelineConfig, {"ranking": {"threshold": 3.0}})
+    with pytest.raises(ConfigError, match="num_grasps must be 1-10000"):
+        from_dict(PipelineConfig, {"generator": {"num_grasps": -5}})
