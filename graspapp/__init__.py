@@ -1,7 +1,7 @@
 """graspapp: GraspLDM grasp synthesis carried all the way to a robot.
 
 The pipeline is a straight line: masked depth -> PointCloud -> GraspSet -> ranked GraspSet
--> motion plan -> executed pick. See README.md for the frames and conventions.
+-> motion plan -> executed pick. See README.md for the frames and conventions and docs/architecture.md for the layout.
 """
 
 import os as _os

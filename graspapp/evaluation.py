@@ -6,7 +6,7 @@ drops objects whose dataset grasps fail more than 75 % (the count is reported). 
 in the object frame: ``full`` = the mesh surface (1024 points) under a random rotation
 (the "augmented clouds"), ``single`` = a rendered view from a random camera 0.3-1.0 m away
 with sensor noise. Generated grasps are mapped back to the mesh frame and tested with the
-data engine's floating-gripper test (``graspapp.sim.grasp_test``), so every generator is
+data engine's floating-gripper test (``graspapp.labeller``), so every generator is
 scored by the same physics as the training labels.
 
 A generator spec is ``name[:sampler]``: ``graspldm:ddim``, ``graspldm:ddpm``,
@@ -133,7 +133,7 @@ def _object_success(args) -> dict:
     import torch
 
     from graspapp.robots import load_gripper
-    from graspapp.sim.grasp_test import GraspObject, GraspTester
+    from graspapp.labeller import GraspObject, GraspTester
     torch.set_num_threads(1)
     h5, specs, st = args
     rec = read_acronym(h5)
@@ -269,7 +269,7 @@ def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, pr
     from graspapp.generators import make_generator
     from graspapp.generators.learned import TASKS
     from graspapp.robots import load_gripper
-    from graspapp.sim.grasp_test import GraspObject, GraspTester
+    from graspapp.labeller import GraspObject, GraspTester
     files, dropped = test_objects(data, objects, settings.seed, settings.split, Path(settings.splits) if settings.splits else None)
     gripper = load_gripper("franka_hand")
     gens = {t: make_generator("graspldm", gripper=gripper, weights=settings.weights, task=t, guidance=settings.guidance)

@@ -2,7 +2,7 @@
 
 ``Pipeline`` is built from a ``PipelineConfig`` (``configs/pipeline.toml`` plus ``--set``
 overrides) and owns the robot model, the generator, the ranker and the planner. It does
-not know whether the hardware is simulated; ``graspapp.sim.trial.run_trial`` runs it in the
+not know whether the hardware is simulated; ``graspapp.execution.trial.run_trial`` runs it in the
 PyBullet cell.
 
 Example::

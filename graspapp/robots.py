@@ -24,6 +24,7 @@ import numpy as np
 
 from graspapp.config import from_dict, read_toml
 from graspapp.errors import GraspAppError, UnknownNameError
+from graspapp.geometry.gripper import GripperSpec
 from graspapp.types import CameraIntrinsics
 
 CACHE_DIR = Path(os.environ.get("GRASPAPP_CACHE", Path.home() / ".cache" / "graspapp"))
@@ -32,24 +33,6 @@ CACHE_DIR = Path(os.environ.get("GRASPAPP_CACHE", Path.home() / ".cache" / "gras
 def robots_dir() -> Path:
     env = os.environ.get("GRASPAPP_ROBOTS")
     return Path(env) if env else Path(__file__).resolve().parent.parent / "robots"
-
-
-@dataclass(frozen=True)
-class GripperSpec:
-    """A parallel-jaw gripper in the graspapp (ACRONYM) frame: origin at the gripper base,
-    +z approach, +x closing; all lengths in metres along that frame."""
-
-    name: str
-    max_width: float
-    grasp_depth: float
-    finger_base_z: float
-    finger_tip_z: float
-    pad_z: tuple[float, float]
-    finger_thickness: float
-    finger_width: float
-    palm_size: tuple[float, float, float]
-    grasp_force: float
-    pad_friction: float
 
 
 @dataclass(frozen=True)

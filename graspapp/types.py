@@ -143,6 +143,19 @@ class Observation:
 
 
 @dataclass(frozen=True)
+class RGBDFrame:
+    """rgb (H, W, 3) uint8, depth (H, W) float32 metres (0 = no reading), the camera's
+    intrinsics and T_world_cam (OpenCV optical frame in the robot base frame). ``labels``
+    (H, W) int is a segmentation a simulator can provide; real cameras leave it None."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+    intrinsics: CameraIntrinsics
+    T_world_cam: np.ndarray
+    labels: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
 class PointCloud:
     """points: (N, 3) metres in ``frame``; normals: optional (N, 3) unit vectors."""
 

@@ -16,7 +16,8 @@ from graspapp.types import GraspSet
 
 
 def gripper_outline(gripper: GripperSpec, width: float) -> np.ndarray:
-    """(6, 3) polyline of a parallel gripper in its own frame: stem, palm bar, two fingers."""
+    """(7, 3) polyline of a parallel gripper in its own frame: one fingertip to its base, the
+    palm bar to the centre, the stem down to the origin and back, the other finger to its tip."""
     w = min(width + 0.01, gripper.max_width) / 2
     zb, zt = gripper.finger_base_z, gripper.finger_tip_z
     return np.array([[w, 0, zt], [w, 0, zb], [0, 0, zb], [0, 0, 0], [0, 0, zb], [-w, 0, zb], [-w, 0, zt]])

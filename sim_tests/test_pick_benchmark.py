@@ -15,7 +15,7 @@ from graspapp.cli.trial import expand_objects, summarize
 from graspapp.config import from_dict
 from graspapp.pipeline import Pipeline, PipelineConfig
 from graspapp.sim.objects import list_objects
-from graspapp.sim.trial import run_trial
+from graspapp.execution.trial import run_trial
 
 SHARED_OBJECTS = Path(__file__).resolve().parents[2] / "shared" / "objects"
 OUT = Path(__file__).resolve().parents[1] / "out" / "sim_benchmark"

@@ -62,7 +62,7 @@ def test_agreement_statistics():
 def test_simulated_centre_of_mass_comes_from_the_mesh():
     # The published object/com is not in the mesh frame (axes permuted): this knife's lies
     # 19 cm off the blade. The physics test must place the centre of mass inside the mesh.
-    from graspapp.sim.grasp_test import GraspObject
+    from graspapp.labeller import GraspObject
 
     folder = shared_path("acronym", "affordance_subset", "grasps")
     rec = read_acronym(next(folder.glob("Knife_5aaec976445f88662b994aa4e028ede1_*.h5")))

@@ -62,7 +62,7 @@ def test_labels_are_deterministic_and_resume_loses_nothing(tmp_path):
 def test_resume_refuses_another_preset_but_may_grow(tmp_path):
     from dataclasses import replace
 
-    from graspapp.sim.grasp_test import GraspTestConfig
+    from graspapp.labeller import GraspTestConfig
 
     small = replace(TINY, objects_per_family=1, candidates_per_object=10)
     generate(small, tmp_path, workers=1)
@@ -79,7 +79,7 @@ def test_candidate_selection_equals_checking_the_whole_pool(tmp_path):
     from graspapp.data.generate import _candidates
     from graspapp.data.sampling import sample_candidates
     from graspapp.robots import load_gripper
-    from graspapp.sim.grasp_test import GraspObject, GraspTester
+    from graspapp.labeller import GraspObject, GraspTester
 
     preset = DataPreset(candidates_per_object=40)
     obj = make_object("cylinder", np.random.default_rng(3))

@@ -11,7 +11,7 @@ from graspapp.models.checkpoint import WEIGHTS_DIR, list_weights
 from graspapp.geometry.gripper import grasp_centres
 from graspapp.ranking import make_ranker
 from graspapp.robots import load_gripper
-from graspapp.sim.grasp_test import GraspObject, GraspTester
+from graspapp.labeller import GraspObject, GraspTester
 from graspapp.types import PointCloud
 
 GRIPPER = load_gripper("franka_hand")

@@ -12,7 +12,7 @@ import trimesh
 from graspapp.config import from_dict
 from graspapp.pipeline import Pipeline, PipelineConfig
 from graspapp.sim.objects import resolve_object
-from graspapp.sim.trial import FAILURE_REASONS, run_trial
+from graspapp.execution.trial import FAILURE_REASONS, run_trial
 
 
 def graspapp(*args, cwd=None):

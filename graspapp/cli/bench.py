@@ -61,7 +61,7 @@ def add_parser(sub) -> None:
 def run_pipeline(args) -> int:
     from graspapp.cli.trial import expand_objects
     from graspapp.pipeline import Pipeline
-    from graspapp.sim.trial import run_trial
+    from graspapp.execution.trial import run_trial
 
     cfg = pipeline_config(args, robot=args.robot)
     objects = expand_objects(args.objects or ["cube_5cm", "cylinder_can", "mug_pb", "duck"])

@@ -28,7 +28,7 @@ def add_test_settings_arg(p, example: str) -> None:
 
 def test_settings(args):
     """The ``GraspTestConfig`` of ``--set KEY=VALUE`` (unknown keys: a one-line error)."""
-    from graspapp.sim.grasp_test import GraspTestConfig
+    from graspapp.labeller import GraspTestConfig
 
     return from_dict(GraspTestConfig, apply_overrides({}, args.overrides), "--set")
 

@@ -86,7 +86,7 @@ def summarize(records: list[dict]) -> dict:
 
 def run(args) -> int:
     from graspapp.pipeline import Pipeline
-    from graspapp.sim.trial import run_trial
+    from graspapp.execution.trial import run_trial
 
     cfg = pipeline_config(args, robot=args.robot, **{"generator.name": args.generator, "ranking.name": args.ranker,
                                                      "sim.gui": True if args.gui else None})

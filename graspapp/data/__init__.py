@@ -1,1 +1,3 @@
-"""Grasp data: ACRONYM-format I/O (and later the physics-labelled data engine)."""
+"""The grasp data engine: object sets (procedural, pybullet_data, user meshes), grasp
+candidates, physics labels (``graspapp.labeller``), ACRONYM-format I/O, partial-view
+rendering, validation against ACRONYM's FleX labels."""

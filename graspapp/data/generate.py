@@ -37,7 +37,7 @@ USER = "user"  # the plan's family name for user meshes (their category is their
 from graspapp.data.sampling import REGIONS, region_labels, sample_candidates
 from graspapp.errors import ConfigError
 from graspapp.robots import load_gripper
-from graspapp.sim.grasp_test import GraspObject, GraspTestConfig, GraspTester
+from graspapp.labeller import GraspObject, GraspTestConfig, GraspTester
 
 CHUNK = 100  # candidates labelled between two saves of an object's progress
 

@@ -42,7 +42,7 @@ def _revolve(profile: list[tuple[float, float]], sections: int = 48) -> trimesh.
     return trimesh.creation.revolve(np.asarray(profile, dtype=float), sections=sections)
 
 
-def _on_base(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+def on_base(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     """Frame at the centre of the base: bbox centre in x, y; min z = 0."""
     lo, hi = mesh.bounds
     mesh.apply_translation([-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]])
@@ -237,5 +237,5 @@ def make_object(family: str, rng: np.random.Generator, index: int = 0) -> Proced
     if mesh.extents.max() > MAX_EXTENT:  # keep every object within a hand's span
         mesh.apply_scale(MAX_EXTENT / mesh.extents.max())
         params = {**params, "rescaled_to": MAX_EXTENT}
-    mesh = _on_base(mesh)
+    mesh = on_base(mesh)
     return ProceduralObject(f"{family}_{index:04d}", family, mesh, params)

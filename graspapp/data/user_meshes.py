@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from graspapp.data.objects import ProceduralObject, _on_base
+from graspapp.data.objects import ProceduralObject, on_base
 from graspapp.errors import InputError
 
 SUFFIXES = (".obj", ".stl", ".ply", ".urdf")
@@ -93,6 +93,6 @@ def load_user_mesh(path: Path, units: str = "m", repair: str = "fix") -> trimesh
 
 
 def load_user_object(path: Path, index: int, units: str = "m", repair: str = "fix") -> ProceduralObject:
-    mesh = _on_base(load_user_mesh(path, units, repair))
+    mesh = on_base(load_user_mesh(path, units, repair))
     return ProceduralObject(f"user_{index:04d}", path.parent.name or "user", mesh,
                             {"source": str(path), "units": units})

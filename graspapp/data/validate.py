@@ -16,7 +16,7 @@ import numpy as np
 
 from graspapp.data.acronym import read_acronym
 from graspapp.robots import load_gripper
-from graspapp.sim.grasp_test import GraspObject, GraspTestConfig, GraspTester
+from graspapp.labeller import GraspObject, GraspTestConfig, GraspTester
 
 
 def agreement(ours: np.ndarray, theirs: np.ndarray) -> dict:

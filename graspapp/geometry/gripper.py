@@ -20,11 +20,31 @@ Example::
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from graspapp.errors import UnknownNameError
 from graspapp.geometry.se3 import make_pose, rot_z
-from graspapp.robots import GripperSpec
+
+
+@dataclass(frozen=True)
+class GripperSpec:
+    """A parallel-jaw gripper in the graspapp (ACRONYM) frame: origin at the gripper base,
+    +z approach, +x closing; all lengths in metres along that frame."""
+
+    name: str
+    max_width: float
+    grasp_depth: float
+    finger_base_z: float
+    finger_tip_z: float
+    pad_z: tuple[float, float]
+    finger_thickness: float
+    finger_width: float
+    palm_size: tuple[float, float, float]
+    grasp_force: float
+    pad_friction: float
+
 
 CONVENTIONS = ("acronym", "contact_graspnet", "franka_hand_link", "tcp")
 

@@ -7,7 +7,7 @@ implement ``_execute``.
 
 Example::
 
-    with PyBulletHardware(workcell) as hw:
+    with PyBulletHardware(cell, SafetyLimits.for_robot(robot, kin)) as hw:
         frame = hw.camera.capture()
         hw.arm.execute(trajectory)
         hw.gripper.grasp(width=0.0, force=40.0)
@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graspapp.hardware.safety import SafetyLimits
-from graspapp.types import CameraIntrinsics, JointTrajectory
+from graspapp.types import CameraIntrinsics, JointTrajectory, RGBDFrame
 
 
 @dataclass(frozen=True)
@@ -44,19 +44,6 @@ class GripperState:
 
     width: float
     holding: bool
-
-
-@dataclass(frozen=True)
-class RGBDFrame:
-    """rgb (H, W, 3) uint8, depth (H, W) float32 metres (0 = no reading), the camera's
-    intrinsics and T_world_cam (OpenCV optical frame in the robot base frame). ``labels``
-    (H, W) int is a segmentation a simulator can provide; real cameras leave it None."""
-
-    rgb: np.ndarray
-    depth: np.ndarray
-    intrinsics: CameraIntrinsics
-    T_world_cam: np.ndarray
-    labels: np.ndarray | None = None
 
 
 class Arm(ABC):

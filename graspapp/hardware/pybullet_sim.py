@@ -7,7 +7,7 @@ as the real hands' rack) and squeeze with force control.
 
 Example::
 
-    with PyBulletHardware(cell, kin) as hw:
+    with PyBulletHardware(cell, SafetyLimits.for_robot(robot, kin)) as hw:
         hw.arm.execute(traj)
 """
 

@@ -3,7 +3,7 @@
 Each PVConv block sums a point branch (shared MLP) and a voxel branch: features are
 scatter-mean voxelised into an R^3 grid, convolved in 3D and devoxelised back to the
 points by trilinear interpolation (``grid_sample``). Deliberate changes from the authors'
-PVCNN (see REFERENCE.md): voxel coordinates are normalised per cloud so the grid covers
+PVCNN (Liu et al. 2019, as GraspLDM uses it): voxel coordinates are normalised per cloud so the grid covers
 the whole cloud (theirs spanned about +-5 cm of the centroid), and the head pools over
 points (max + mean) instead of a linear layer over the point axis, so the encoder is
 permutation invariant and takes any number of points.

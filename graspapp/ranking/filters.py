@@ -6,7 +6,7 @@ result says why.
 Example::
 
     kept, report = filter_grasps(grasps_world, cloud_world, gripper, threshold=0.3,
-                                 workspace_min=[...], workspace_max=[...], max_reach=0.85)
+                                 max_reach=0.85, min_height=0.005)
 """
 
 from __future__ import annotations

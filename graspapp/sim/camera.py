@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pybullet as pb
 
-from graspapp.hardware.base import RGBDFrame
+from graspapp.types import RGBDFrame
 from graspapp.robots import CameraSpec
 
 # OpenCV optical frame (x right, y down, z forward) -> OpenGL camera (x right, y up, z back).

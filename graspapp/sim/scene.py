@@ -24,7 +24,7 @@ from graspapp.robots import RobotSpec
 from graspapp.sim.objects import ObjectSpec, spawn_object
 
 SIM_DT = 1.0 / 240.0
-SOLVER_ITERATIONS = 150  # grasp contacts converge slowly below ~150 (see STACK.md)
+SOLVER_ITERATIONS = 150  # grasp contacts converge slowly below ~150 PGS iterations (measured: docs/experiments.md)
 
 
 @dataclass(frozen=True)

@@ -1,1 +1,2 @@
-"""Training: datasets over the data engine's output (the training loops are to come)."""
+"""Training: datasets over the data engine's output and the four stages (VAE, latent DDM,
+task-conditioned DDM, classifier) with resumable, atomic checkpoints; ``export`` ships a run."""

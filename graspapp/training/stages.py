@@ -258,7 +258,7 @@ def _label_generated(args) -> tuple[np.ndarray, np.ndarray]:
     from graspapp.data.acronym import read_acronym
     from graspapp.generators.learned import LatentGraspGenerator
     from graspapp.robots import load_gripper
-    from graspapp.sim.grasp_test import GraspObject, GraspTester
+    from graspapp.labeller import GraspObject, GraspTester
     from graspapp.types import PointCloud
     run, h5, clouds, grasps, seed = args
     torch.set_num_threads(1)

@@ -6,7 +6,7 @@ import trimesh
 
 from graspapp.geometry.se3 import make_pose
 from graspapp.robots import load_gripper
-from graspapp.sim.grasp_test import GraspTester, GraspObject
+from graspapp.labeller import GraspTester, GraspObject
 
 GRIPPER = load_gripper("franka_hand")
 
