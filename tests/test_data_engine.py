@@ -14,11 +14,33 @@ TINY = DataPreset(families=("cube", "cylinder"), objects_per_family=2, candidate
 
 
 def test_every_family_makes_a_graspable_watertight_mesh():
+    from graspapp.data.objects import HOUSEHOLD, HOUSEHOLD_MAX_EXTENT, MAX_EXTENT
+
     rng = np.random.default_rng(0)
     for family in FAMILIES:
         o = make_object(family, rng)
+        limit = HOUSEHOLD_MAX_EXTENT if family in HOUSEHOLD else MAX_EXTENT
         assert o.category == family and o.mesh.is_watertight, family
-        assert 0.01 < o.mesh.extents.max() <= 0.2 and abs(o.mesh.bounds[0, 2]) < 1e-9
+        assert 0.01 < o.mesh.extents.max() <= limit and abs(o.mesh.bounds[0, 2]) < 1e-9
+
+
+@pytest.mark.parametrize("family", sorted(__import__("graspapp.data.household", fromlist=["x"]).FAMILIES))
+def test_household_parts_are_convex_and_make_up_the_surface(family):
+    """The exact convex decomposition: each part convex, the parts' bounds the surface's,
+    and surface points lie in (or within 2 mm of) some part."""
+    from graspapp.data.household import MASSES
+
+    o = make_object(family, np.random.default_rng(3), 3)
+    assert o.parts and all(p.is_convex for p in o.parts), family
+    lo = np.min([p.bounds[0] for p in o.parts], axis=0)
+    hi = np.max([p.bounds[1] for p in o.parts], axis=0)
+    assert np.allclose(lo, o.mesh.bounds[0], atol=2e-3) and np.allclose(hi, o.mesh.bounds[1], atol=2e-3)
+    pts = o.mesh.sample(300, seed=0)
+    # outside distance to a convex part: its largest face-plane distance (0 inside)
+    gap = np.min([np.maximum(((pts[:, None] - p.triangles[None, :, 0]) * p.face_normals).sum(-1).max(1), 0)
+                  for p in o.parts], axis=0)
+    assert np.percentile(gap, 99) < 0.002, (family, gap.max())
+    assert MASSES[family][0] <= o.mass <= MASSES[family][1]
 
 
 def test_tiny_dataset(tmp_path):
@@ -160,13 +182,91 @@ def test_user_meshes_join_the_dataset_with_units_and_checks(tmp_path):
     assert abs(rec.mass - 150.0 * 0.05 * 0.04 * 0.08) < 1e-6 and rec.success.any()
     with pytest.raises(InputError, match="mesh_units"):                         # read as metres: 80 m
         generate(DataPreset(families=("cube",), objects_per_family=1, meshes=(str(folder),)), tmp_path / "x")
+    empty = tmp_path / "empty.obj"
+    empty.write_text("# nothing\n")
+    with pytest.raises(InputError, match="no faces|cannot read"):
+        generate(DataPreset(families=("cube",), objects_per_family=1, meshes=(str(empty),)), tmp_path / "y")
+    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()   # refused before any work
+
+
+def _obj(path, meshes):
+    """An OBJ with one object per mesh (as a convex decomposition ships)."""
+    from graspapp.sim.objects import write_convex_parts
+    return write_convex_parts(meshes, path)
+
+
+def test_scans_with_holes_and_multi_piece_urdfs_are_accepted(tmp_path):
+    """An open scan is labelled as it is (mass from a robust volume); a URDF with several
+    <collision> meshes is simulated with all of them (a U-shaped piece: the middle of the U
+    is free, which its first piece alone would not show), with its own <inertial> mass."""
+    import h5py
+    import trimesh
+
     tube = trimesh.creation.cylinder(0.03, 0.1, sections=32)
     tube.update_faces(np.abs(tube.face_normals[:, 2]) < 0.5)                    # open at both ends
     tube.remove_unreferenced_vertices()
-    tube.export(tmp_path / "tube.obj")
-    with pytest.raises(InputError, match="not watertight"):
-        generate(DataPreset(families=("cube",), objects_per_family=1, meshes=(str(tmp_path / "tube.obj"),)), tmp_path / "y")
-    assert not (tmp_path / "x").exists() and not (tmp_path / "y").exists()   # refused before any work
+    (tmp_path / "scan").mkdir()
+    tube.export(tmp_path / "scan" / "tube.obj")
+    u = tmp_path / "u_part"
+    u.mkdir()
+    pieces = [trimesh.creation.box((0.02, 0.05, 0.1)), trimesh.creation.box((0.02, 0.05, 0.1)),
+              trimesh.creation.box((0.1, 0.05, 0.02))]
+    for m, t in zip(pieces, ([-0.04, 0, 0.05], [0.04, 0, 0.05], [0, 0, 0.01])):
+        m.apply_translation(t)
+    _obj(u / "collision_a.obj", pieces[:2])                                     # two objects in one file
+    _obj(u / "collision_b.obj", pieces[2:])
+    trimesh.util.concatenate(pieces).export(u / "visual.obj")
+    (u / "model.urdf").write_text("""<robot name="u"><link name="base">
+      <inertial><mass value="0.321"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
+      <visual><geometry><mesh filename="visual.obj"/></geometry></visual>
+      <collision><geometry><mesh filename="collision_a.obj"/></geometry></collision>
+      <collision><origin xyz="0 0 0"/><geometry><mesh filename="collision_b.obj"/></geometry></collision>
+    </link></robot>""")
+    preset = DataPreset(families=("cube",), objects_per_family=1, candidates_per_object=60,
+                        meshes=(str(tmp_path / "scan"), str(u)))
+    m = generate(preset, tmp_path / "ds", workers=1)
+    user = {o["category"]: o for o in m["objects"] if o["source"] == "user mesh"}
+    assert set(user) == {"scan", "u_part"}
+    tube_rec = read_acronym(tmp_path / "ds" / user["scan"]["file"])
+    solid = 150.0 * np.pi * 0.03 ** 2 * 0.1
+    assert 0.3 * solid * 0.99 <= tube_rec.mass <= solid * 1.01 and tube_rec.success.any()
+    u_rec = read_acronym(tmp_path / "ds" / user["u_part"]["file"])
+    assert abs(u_rec.mass - 0.321) < 1e-9 and u_rec.success.any()
+    parts = (tmp_path / "ds" / u_rec.mesh_file).with_suffix(".parts.obj").read_text()
+    assert parts.count("\no ") + parts.startswith("o ") == 3                      # every collision piece
+    # grasps on the U's base bar hold: the base is the second collision element, which
+    # reading only the first would leave out of the physics
+    T = u_rec.transforms
+    c = T[:, :3, 3] + T[:, :3, 2] * 0.1034
+    base = (np.abs(c[:, 0]) < 0.025) & (c[:, 2] < 0.025)
+    assert base.sum() >= 3 and u_rec.success[base].any(), base.sum()
+
+
+def test_user_meshes_are_named_by_content(tmp_path):
+    """Adding a file to the folder renames no other object, and a resume reuses the labels."""
+    import trimesh
+
+    folder = tmp_path / "mine"
+    folder.mkdir()
+    trimesh.creation.box((0.05, 0.04, 0.06)).export(folder / "b.stl")
+    preset = DataPreset(families=("cube",), objects_per_family=1, candidates_per_object=20, meshes=(str(folder),))
+    first = {o["file"] for o in generate(preset, tmp_path / "ds", workers=1)["objects"]}
+    stamp = {f: (tmp_path / "ds" / f).stat().st_mtime_ns for f in first}
+    trimesh.creation.box((0.03, 0.04, 0.07)).export(folder / "a.stl")           # sorts before b.stl
+    second = {o["file"] for o in generate(preset, tmp_path / "ds", workers=1)["objects"]}
+    assert first < second and len(second) == 3
+    assert all((tmp_path / "ds" / f).stat().st_mtime_ns == t for f, t in stamp.items())
+
+
+def test_shared_ycb_urdfs_are_accepted(tmp_path):
+    from conftest import shared_path
+    from graspapp.data.user_meshes import find_meshes, load_user_object
+
+    files = find_meshes([shared_path("objects")])
+    assert len(files) == 5 and all(f.name == "model.urdf" for f in files)
+    mug = load_user_object(next(f for f in files if f.parent.name == "mug"))
+    assert len(mug.parts) == 15 and abs(mug.mass - 0.118) < 1e-9
+    assert 0.09 < mug.mesh.extents.max() < 0.13
 
 
 def test_bench_data_times_a_test_setting(tmp_path):

@@ -25,7 +25,7 @@ def add_parser(sub) -> None:
                            ("emd", "SE(3) EMD between generated and dataset grasps"),
                            ("task", "precision of region-conditioned (top/body/bottom) sampling")]:
         q = esub.add_parser(name, help=helptext)
-        q.add_argument("--data", type=Path, default=Path("~/.cache/graspapp/datasets/default-v2").expanduser(),
+        q.add_argument("--data", type=Path, default=Path("~/.cache/graspapp/datasets/default-v3").expanduser(),
                        help="data engine dataset (its test split is evaluated)")
         q.add_argument("--weights", default="graspldm_single", help="shipped weights name or a graspapp train run")
         q.add_argument("--view", choices=["full", "single"], default="single",

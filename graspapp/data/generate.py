@@ -31,13 +31,14 @@ import numpy as np
 
 from graspapp.data.acronym import AcronymRecord, write_acronym
 from graspapp.data.objects import FAMILIES, RANDOM_URDF, make_object
-from graspapp.data.user_meshes import find_meshes, load_user_object
+from graspapp.data.user_meshes import find_meshes, load_user_object, object_name
 
 USER = "user"  # the plan's family name for user meshes (their category is their folder's name)
 from graspapp.data.sampling import REGIONS, region_labels, sample_candidates
 from graspapp.errors import ConfigError
-from graspapp.robots import load_gripper
+from graspapp.robots import load_gripper, private_tmp
 from graspapp.labeller import GraspObject, GraspTestConfig, GraspTester
+from graspapp.sim.objects import merged_mesh, write_convex_parts
 
 CHUNK = 100  # candidates labelled between two saves of an object's progress
 
@@ -57,7 +58,7 @@ class DataPreset:
     seed: int = 0
     meshes: tuple[str, ...] = ()      # user mesh files or folders (OBJ/STL/PLY/URDF), after the built-ins
     mesh_units: str = "m"             # the user meshes' unit: m, cm or mm
-    mesh_repair: str = "fix"          # fix: fill holes or refuse; hull: fall back to the convex hull
+    mesh_repair: str = "fix"          # fix: fill small holes, use a scan as it is; hull: its convex hull
     test: GraspTestConfig = field(default_factory=GraspTestConfig)
 
     def __post_init__(self):
@@ -66,12 +67,13 @@ class DataPreset:
             raise ConfigError(f"unknown object families {sorted(unknown)}; valid: {sorted(FAMILIES)}")
 
 
-def object_plan(preset: DataPreset) -> list[tuple[int, str]]:
-    """(object index, family) for every object of the dataset, in a fixed order."""
+def object_plan(preset: DataPreset) -> list[tuple[int | str, str]]:
+    """(key, family) for every object of the dataset, in a fixed order: the key is the
+    object index, or a user mesh's path (such objects are named by their content)."""
     plan = [(i * len(preset.families) + j, fam) for i in range(preset.objects_per_family)
             for j, fam in enumerate(preset.families)]
     plan += [(k, RANDOM_URDF) for k in range(preset.random_urdfs)]  # appended: resumes stay valid
-    return plan + [(k, USER) for k in range(len(find_meshes(preset.meshes)))]
+    return plan + [(str(p), USER) for p in find_meshes(preset.meshes)]
 
 
 def _candidates(preset: DataPreset, mesh, tester: GraspTester, rng: np.random.Generator):
@@ -93,25 +95,29 @@ def _candidates(preset: DataPreset, mesh, tester: GraspTester, rng: np.random.Ge
     return pool[keep], np.isin(keep, hit)
 
 
-def label_object(preset: DataPreset, index: int, family: str, out: Path,
+def label_object(preset: DataPreset, key: int | str, family: str, out: Path,
                  on_chunk: Callable[[int], None] | None = None) -> Path:
-    """Label one object (resuming from ``work/``) and write its h5; returns its path."""
-    rng = np.random.default_rng([preset.seed, index])
-    if family == USER:
-        obj = load_user_object(find_meshes(preset.meshes)[index], index, preset.mesh_units, preset.mesh_repair)
-    else:
-        obj = make_object(family, rng, index)  # name "<family>_<index>"
-    mesh_rel = Path("meshes") / family / f"{obj.name}.obj"
-    h5 = h5_path(out, family, index)
+    """Label one object (resuming from ``work/``) and write its h5; returns its path.
+    ``key``: the object index, or a user mesh's path."""
+    h5 = h5_path(out, family, key)
     if h5.exists():
         return h5
-    (out / mesh_rel).parent.mkdir(parents=True, exist_ok=True)
+    if family == USER:
+        obj = load_user_object(Path(key), preset.mesh_units, preset.mesh_repair, preset.density)  # "user_<hash>"
+        rng = np.random.default_rng([preset.seed, int(obj.name.removeprefix("user_"), 16)])
+    else:
+        rng = np.random.default_rng([preset.seed, key])
+        obj = make_object(family, rng, key)  # name "<family>_<index>"
+    mesh_rel = Path("meshes") / family / f"{obj.name}.obj"
     if not (out / mesh_rel).exists():
-        obj.mesh.export(out / mesh_rel)
-    mass = max(preset.density * abs(obj.mesh.volume), 0.005)
+        (out / mesh_rel).parent.mkdir(parents=True, exist_ok=True)
+        tmp = private_tmp(out / mesh_rel)
+        obj.mesh.export(tmp)
+        tmp.replace(out / mesh_rel)
+    mass = obj.mass if obj.mass is not None else max(preset.density * abs(obj.mesh.volume), 0.005)
     gripper = load_gripper(preset.gripper)
     work = out / "work" / f"{obj.name}.npz"
-    with GraspTester(gripper, GraspObject.from_mesh(out / mesh_rel, 1.0, mass), preset.test) as tester:
+    with GraspTester(gripper, _grasp_object(obj, out / mesh_rel, mass), preset.test) as tester:
         if work.exists():
             w = np.load(work)
             T, colliding, labels = w["T"], w["colliding"], [tuple(x) for x in w["labels"]]
@@ -152,9 +158,25 @@ def label_object(preset: DataPreset, index: int, family: str, out: Path,
     return h5
 
 
-def h5_path(out: Path, family: str, index: int) -> Path:
-    """ACRONYM-style name: <category>_<id>_<scale>.h5."""
-    return out / "grasps" / f"{family}_{index:04d}_1.0.h5"
+def _grasp_object(obj, mesh_path: Path, mass: float) -> GraspObject:
+    """The object for the physics test: its convex parts where it has them (written beside
+    the mesh as ``<name>.parts.obj``; centre of mass of the parts at uniform density), else
+    a V-HACD decomposition of the mesh."""
+    if not obj.parts:
+        return GraspObject.from_mesh(mesh_path, 1.0, mass)
+    collision = mesh_path.with_suffix(".parts.obj")
+    if not collision.exists():
+        write_convex_parts(obj.parts, collision)
+    vol = np.array([abs(m.volume) for m in obj.parts])
+    com = (np.array([m.center_mass for m in obj.parts]) * vol[:, None]).sum(0) / vol.sum()
+    return GraspObject(collision, 1.0, mass, tuple(float(c) for c in com), merged_mesh(mesh_path))
+
+
+def h5_path(out: Path, family: str, key: int | str) -> Path:
+    """ACRONYM-style name: <category>_<id>_<scale>.h5 (a user mesh: user_<content hash>)."""
+    if family == USER:
+        return out / "grasps" / f"{object_name(Path(key))}_1.0.h5"
+    return out / "grasps" / f"{family}_{key:04d}_1.0.h5"
 
 
 def _worker(args):
@@ -254,8 +276,8 @@ def generate(preset: DataPreset, out: Path, workers: int = 1,
     """Run (or resume) the whole job; returns the manifest. ``progress(done, total, rate)``
     is called as candidates are labelled. Objects are the unit of work: each worker labels
     whole objects, resuming any it finds half done."""
-    for k, path in enumerate(find_meshes(preset.meshes)):  # refuse a bad user mesh before any labelling
-        load_user_object(path, k, preset.mesh_units, preset.mesh_repair)
+    for path in find_meshes(preset.meshes):  # refuse a bad user mesh before any labelling
+        load_user_object(path, preset.mesh_units, preset.mesh_repair, preset.density)
     out.mkdir(parents=True, exist_ok=True)
     text = json.dumps(asdict(preset), indent=2)
     _check_resume(out / "preset.json", json.loads(text))

@@ -21,15 +21,22 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
+from graspapp.data import household
 from graspapp.errors import UnknownNameError
 
 
 @dataclass
 class ProceduralObject:
+    """``mesh``: the surface (grasps are sampled on it, views rendered from it); physics
+    uses ``parts`` (convex meshes in the same frame), else a V-HACD decomposition of
+    ``mesh``; ``mass`` kg (None: the preset's density times the mesh's volume)."""
+
     name: str
     category: str
     mesh: trimesh.Trimesh
     params: dict
+    parts: list[trimesh.Trimesh] | None = None   # convex pieces: a family's exact ones, a URDF's collision
+    mass: float | None = None
 
 
 def _u(rng, lo, hi):
@@ -205,11 +212,14 @@ def composite(rng):
     return _union(parts), {"parts": len(parts)}
 
 
-MAX_EXTENT = 0.2  # m
+MAX_EXTENT = 0.2  # m, the primitive families
+HOUSEHOLD_MAX_EXTENT = 0.36  # m: hammers, spatulas and bottles as long as the catalogue's
 
-FAMILIES: dict[str, Callable] = {f.__name__: f for f in (
+PRIMITIVES: dict[str, Callable] = {f.__name__: f for f in (
     box, cube, flat_box, bar, cylinder, thin_cylinder, sphere, ellipsoid, capsule, cone, truncated_cone, prism,
     can, cup, mug, bottle, bowl, vase, l_shape, t_shape, handle, convex_blob, composite)}
+FAMILIES: dict[str, Callable] = {**PRIMITIVES, **household.FAMILIES}
+HOUSEHOLD = tuple(household.FAMILIES)
 
 
 RANDOM_URDF = "random_urdf"  # pybullet_data's 1000 random_urdfs meshes (zlib licence, as Bullet)
@@ -233,9 +243,20 @@ def make_object(family: str, rng: np.random.Generator, index: int = 0) -> Proced
     ``random_urdf`` takes pybullet_data's random_urdfs mesh number ``index % 1000``."""
     if family != RANDOM_URDF and family not in FAMILIES:
         raise UnknownNameError("object family", family, list(FAMILIES) + [RANDOM_URDF])
+    name = f"{family}_{index:04d}"
+    if family in household.FAMILIES:
+        shape = household.FAMILIES[family](rng)
+        scale = min(1.0, HOUSEHOLD_MAX_EXTENT / shape.mesh.extents.max())  # within reach of a hand
+        T = np.diag([scale, scale, scale, 1.0])
+        lo, hi = shape.mesh.bounds * scale
+        T[:3, 3] = [-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]]  # on its base
+        shape.apply_transform(T)
+        params = shape.params | ({"rescaled_to": HOUSEHOLD_MAX_EXTENT} if scale < 1.0 else {})
+        # the mass from its own stream, so the shape's and the candidates' draws stay as they are
+        mass = float(np.random.default_rng([index, 7]).uniform(*household.MASSES[family]))
+        return ProceduralObject(name, family, shape.mesh, params, parts=shape.parts, mass=mass)
     mesh, params = _random_urdf(rng, index) if family == RANDOM_URDF else FAMILIES[family](rng)
     if mesh.extents.max() > MAX_EXTENT:  # keep every object within a hand's span
         mesh.apply_scale(MAX_EXTENT / mesh.extents.max())
         params = {**params, "rescaled_to": MAX_EXTENT}
-    mesh = on_base(mesh)
-    return ProceduralObject(f"{family}_{index:04d}", family, mesh, params)
+    return ProceduralObject(name, family, on_base(mesh), params)

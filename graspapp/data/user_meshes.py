@@ -1,28 +1,37 @@
-"""User meshes for the data engine: OBJ, STL, PLY or URDF files, or folders of them.
+"""User meshes for the data engine: OBJ, STL, PLY or URDF files, or folders of them, as
+they come: scans that are not watertight, and URDFs whose convex decomposition is several
+``<collision>`` meshes (or boxes, cylinders, spheres), the standard way to give one.
 
-Each file is checked before any labelling starts, so a bad one stops the job at once with
-the reason and the fix: units (``mesh_units``: the file's unit, converted to metres; an
-object must measure 1 cm-50 cm), watertightness (holes are filled and normals fixed with
-trimesh; a mesh still open is refused, or replaced by its convex hull with
-``mesh_repair = "hull"``). Mass comes from the preset's density, the convex decomposition
-for simulation is made (and cached) by the grasp test like any other object, and the
-preset's friction applies. A file's category is its folder's name.
+- Physics uses the collision geometry: a URDF's collision elements, every one with its
+  origin and scale (each mesh file's objects as PyBullet reads them, one convex hull
+  each); a bare mesh file is convex-decomposed with V-HACD by the labeller.
+- Grasps are sampled on the visual surface: a URDF's visual meshes (else its collision
+  geometry), or the file itself. A scan with holes is used as it is.
+- Mass: a URDF's ``<inertial><mass>`` when it gives one, else the preset's density times
+  a robust volume: the closed volume of a watertight surface, else the filled voxel volume
+  of the scan, kept within 30-100 % of its convex hull's.
+
+Refused, with the reason: unreadable files, no triangles, NaN vertices, sizes outside
+1-50 cm after ``mesh_units``, a URDF with no geometry. Objects are named by a hash of their
+content, so adding files to a folder never renames (and never reuses the labels of) another.
 
 Example::
 
     files = find_meshes(["~/objects"])
-    obj = load_user_object(files[0], index=0, units="mm")
+    obj = load_user_object(files[0], units="m")
 """
 
 from __future__ import annotations
 
+import hashlib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import trimesh
+from scipy.spatial.transform import Rotation
 
-from graspapp.data.objects import ProceduralObject, on_base
+from graspapp.data.objects import ProceduralObject
 from graspapp.errors import InputError
 
 SUFFIXES = (".obj", ".stl", ".ply", ".urdf")
@@ -31,12 +40,15 @@ MIN_EXTENT, MAX_EXTENT = 0.01, 0.5  # m
 
 
 def find_meshes(paths) -> list[Path]:
-    """Every mesh file named or inside the folders named, sorted (a stable object order)."""
+    """Every mesh file named or inside the folders named, sorted. A folder holding a URDF
+    is one object: its other mesh files are that URDF's parts."""
     files: list[Path] = []
     for p in paths:
         p = Path(p).expanduser()
         if p.is_dir():
-            files += sorted(f for f in p.rglob("*") if f.suffix.lower() in SUFFIXES)
+            urdf_dirs = {f.parent for f in p.rglob("*.urdf")}
+            files += sorted(f for f in p.rglob("*") if f.suffix.lower() in SUFFIXES
+                            and (f.suffix.lower() == ".urdf" or not any(d in urdf_dirs for d in (f.parent, *f.parents))))
         elif p.is_file() and p.suffix.lower() in SUFFIXES:
             files.append(p)
         else:
@@ -44,55 +56,153 @@ def find_meshes(paths) -> list[Path]:
     return files
 
 
-def _urdf_mesh(path: Path) -> tuple[Path, np.ndarray]:
-    """The first collision (else visual) mesh of a URDF and its scale."""
-    root = ET.parse(path).getroot()
-    for tag in ("collision", "visual"):
-        for m in root.iter(tag):
-            mesh = m.find("geometry/mesh")
-            if mesh is not None:
-                fname = mesh.get("filename", "").removeprefix("package://").removeprefix("file://")
-                scale = np.array([float(x) for x in mesh.get("scale", "1 1 1").split()])
-                return (path.parent / fname).resolve(), scale
-    raise InputError(f"URDF '{path}' has no <mesh> in a collision or visual element")
+def _obj_objects(path: Path) -> list[trimesh.Trimesh] | None:
+    """The ``o`` / ``g`` objects of an OBJ file, as PyBullet reads them (each a convex hull
+    in a collision shape), or None when it has at most one. trimesh merges them."""
+    verts, groups, current = [], {}, None
+    for line in path.read_text(errors="replace").splitlines():
+        tag, _, rest = line.strip().partition(" ")
+        if tag == "v":
+            verts.append([float(x) for x in rest.split()[:3]])
+        elif tag in ("o", "g"):
+            current = rest or f"group_{len(groups)}"
+        elif tag == "f":
+            idx = [int(t.split("/")[0]) for t in rest.split()]
+            idx = [i - 1 if i > 0 else len(verts) + i for i in idx]
+            groups.setdefault(current, []).extend([idx[0], idx[k], idx[k + 1]] for k in range(1, len(idx) - 1))
+    if len(groups) < 2:
+        return None
+    v = np.array(verts)
+    return [trimesh.Trimesh(v, np.array(f), process=True) for f in groups.values()]
 
 
-def load_user_mesh(path: Path, units: str = "m", repair: str = "fix") -> trimesh.Trimesh:
+def _read(path: Path, split: bool = False) -> list[trimesh.Trimesh]:
+    """The meshes of a file: one, or with ``split`` an OBJ's objects one by one."""
+    try:
+        objects = _obj_objects(path) if split and path.suffix.lower() == ".obj" else None
+        loaded = objects or trimesh.load(path, force="mesh")
+    except Exception as e:  # trimesh raises many types for bad files
+        raise InputError(f"cannot read mesh '{path}': {e}") from None
+    meshes = [m for m in (loaded if isinstance(loaded, list) else [loaded])
+              if isinstance(m, trimesh.Trimesh) and len(m.faces)]
+    if not meshes:
+        raise InputError(f"mesh '{path}' has no faces")
+    return meshes
+
+
+def _origin(el) -> np.ndarray:
+    T = np.eye(4)
+    o = el.find("origin")
+    if o is not None:
+        T[:3, 3] = [float(x) for x in o.get("xyz", "0 0 0").split()]
+        T[:3, :3] = Rotation.from_euler("xyz", [float(x) for x in o.get("rpy", "0 0 0").split()]).as_matrix()
+    return T
+
+
+def _geometry(el, urdf: Path, hulls: bool) -> list[trimesh.Trimesh]:
+    """The meshes of one <visual> or <collision> element, in the link frame, metres of the
+    file (before mesh_units). ``hulls``: each mesh object as the convex hull PyBullet uses."""
+    g = el.find("geometry")
+    if g is None or not len(g):
+        return []
+    shape = g[0]
+    if shape.tag == "mesh":
+        fname = shape.get("filename", "").removeprefix("package://").removeprefix("file://")
+        path = (urdf.parent / fname).resolve()
+        if not path.exists():
+            raise InputError(f"URDF '{urdf}' names mesh '{fname}', which does not exist")
+        scale = [float(x) for x in shape.get("scale", "1 1 1").split()]
+        meshes = [m.convex_hull for m in _read(path, split=True)] if hulls else _read(path)
+        for m in meshes:
+            m.apply_scale(scale)
+    elif shape.tag == "box":
+        meshes = [trimesh.creation.box([float(x) for x in shape.get("size").split()])]
+    elif shape.tag == "cylinder":
+        meshes = [trimesh.creation.cylinder(radius=float(shape.get("radius")), height=float(shape.get("length")))]
+    elif shape.tag == "sphere":
+        meshes = [trimesh.creation.icosphere(subdivisions=3, radius=float(shape.get("radius")))]
+    else:
+        raise InputError(f"URDF '{urdf}' has a <{shape.tag}> geometry; graspapp reads mesh, box, cylinder, sphere")
+    T = _origin(el)
+    for m in meshes:
+        m.apply_transform(T)
+    return meshes
+
+
+def _urdf(path: Path) -> tuple[trimesh.Trimesh, list[trimesh.Trimesh], float | None]:
+    """(visual surface, convex collision parts, mass or None) of a one-link URDF object; no
+    collision geometry: no parts (the labeller decomposes the surface)."""
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as e:
+        raise InputError(f"URDF '{path}' is not valid XML: {e}") from None
+    links = root.findall("link")
+    if len(links) != 1:
+        raise InputError(f"URDF '{path}' has {len(links)} links; an object to grasp is one rigid link")
+    link = links[0]
+    parts = [m for c in link.findall("collision") for m in _geometry(c, path, hulls=True)]
+    visual = [m for v in link.findall("visual") for m in _geometry(v, path, hulls=False)]
+    if not parts and not visual:
+        raise InputError(f"URDF '{path}' has no <collision> or <visual> geometry")
+    mass_el = link.find("inertial/mass")
+    mass = float(mass_el.get("value")) if mass_el is not None else None
+    surface = trimesh.util.concatenate(visual or parts)
+    return surface, parts, mass if mass and mass > 0 else None
+
+
+def robust_volume(mesh: trimesh.Trimesh) -> float:
+    """m^3 of a surface that may have holes: its closed volume if watertight, else its
+    filled voxel volume (pitch 1/64 of its size), within 30-100 % of its hull's."""
+    hull = float(mesh.convex_hull.volume)
+    if mesh.is_watertight:
+        return abs(float(mesh.volume))
+    vox = float(mesh.voxelized(pitch=mesh.extents.max() / 64).fill().volume)
+    return float(np.clip(vox, 0.3 * hull, hull))
+
+
+def object_name(path: Path) -> str:
+    """``user_<hash>``: a hash of the file's bytes and, for a URDF, of the files beside it."""
+    h = hashlib.sha256(path.read_bytes())
+    if path.suffix.lower() == ".urdf":
+        for f in sorted(p for p in path.parent.rglob("*") if p.is_file() and p != path):
+            h.update(f.name.encode() + f.read_bytes())
+    return f"user_{h.hexdigest()[:12]}"
+
+
+def load_user_object(path: Path, units: str = "m", repair: str = "fix", density: float = 150.0) -> ProceduralObject:
+    """The object of one user file, standing on its base (frame at the centre of the base),
+    metres; ``repair`` "hull" replaces surface and physics by the convex hull."""
     if units not in UNITS:
         raise InputError(f"mesh_units must be one of {', '.join(UNITS)}, got '{units}'")
-    scale = np.ones(3)
-    src = path
+    if repair not in ("fix", "hull"):
+        raise InputError(f"mesh_repair must be 'fix' or 'hull', got '{repair}'")
     if path.suffix.lower() == ".urdf":
-        src, scale = _urdf_mesh(path)
-    try:
-        mesh = trimesh.load(src, force="mesh")
-    except Exception as e:  # trimesh raises many types for bad files
-        raise InputError(f"cannot read mesh '{src}': {e}") from None
-    if len(mesh.faces) == 0:
-        raise InputError(f"mesh '{src}' has no faces")
-    mesh.apply_transform(np.diag([*(scale * UNITS[units]), 1.0]))
-    ext = float(mesh.extents.max())
+        surface, parts, mass = _urdf(path)
+    else:
+        surface, parts, mass = trimesh.util.concatenate(_read(path)), [], None
+    if not np.isfinite(surface.vertices).all() or any(not np.isfinite(p.vertices).all() for p in parts):
+        raise InputError(f"mesh '{path}' has NaN or infinite vertices")
+    s = UNITS[units]
+    ext = float(surface.extents.max()) * s
     if ext > MAX_EXTENT:
         raise InputError(f"'{path}' is {ext:.3g} m across (after mesh_units = \"{units}\"); an object to grasp is "
                          f"at most {MAX_EXTENT} m: if the file is in millimetres or centimetres set mesh_units")
     if ext < MIN_EXTENT:
         raise InputError(f"'{path}' is {ext:.3g} m across (after mesh_units = \"{units}\"); under {MIN_EXTENT} m "
                          "is too small to grasp: check mesh_units")
-    if not mesh.is_watertight:
-        mesh.merge_vertices()
-        trimesh.repair.fill_holes(mesh)
-        trimesh.repair.fix_normals(mesh)
-    if not mesh.is_watertight:
-        if repair != "hull":
-            raise InputError(f"'{path}' is not watertight and hole filling did not close it; close it in a mesh "
-                             "tool, or set mesh_repair = \"hull\" to use its convex hull")
-        mesh = mesh.convex_hull
-    if mesh.volume < 0:
-        mesh.invert()
-    return mesh
-
-
-def load_user_object(path: Path, index: int, units: str = "m", repair: str = "fix") -> ProceduralObject:
-    mesh = on_base(load_user_mesh(path, units, repair))
-    return ProceduralObject(f"user_{index:04d}", path.parent.name or "user", mesh,
-                            {"source": str(path), "units": units})
+    surface.merge_vertices()
+    if not surface.is_watertight:
+        trimesh.repair.fill_holes(surface)
+        trimesh.repair.fix_normals(surface)
+    if repair == "hull":
+        surface, parts = surface.convex_hull, [surface.convex_hull]
+    lo, hi = surface.bounds * s
+    T = np.diag([s, s, s, 1.0])
+    T[:3, 3] = [-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]]  # on its base
+    for m in (surface, *parts):
+        m.apply_transform(T)
+    if mass is None:
+        mass = max(density * robust_volume(surface), 0.005)
+    return ProceduralObject(object_name(path), path.parent.name or "user", surface,
+                            {"source": str(path), "units": units, "watertight": bool(surface.is_watertight),
+                             "collision_parts": len(parts)}, parts=parts or None, mass=mass)

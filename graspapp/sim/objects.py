@@ -248,3 +248,19 @@ def _convex_primitive(spec: ObjectSpec) -> Path:
         mesh.export(tmp)
         tmp.replace(out)
     return out
+
+
+def write_convex_parts(parts, path: Path) -> Path:
+    """Write convex meshes as one OBJ with an ``o`` object per part (atomically): PyBullet
+    makes a compound of one convex hull per object, like a V-HACD result."""
+    lines, offset = [], 1
+    for k, m in enumerate(parts):
+        lines.append(f"o part_{k}")
+        lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in m.vertices]
+        lines += [f"f {a + offset} {b + offset} {c + offset}" for a, b, c in m.faces]
+        offset += len(m.vertices)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = private_tmp(path)
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(path)
+    return path

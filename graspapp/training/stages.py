@@ -69,7 +69,7 @@ class StageConfig:
 
 @dataclass
 class TrainConfig:
-    data: str = "~/.cache/graspapp/datasets/default-v2"
+    data: str = "~/.cache/graspapp/datasets/default-v3"
     splits: str = ""                # a splits JSON (default DATA/splits.json), e.g. ACRONYM's splits/mug.json
     view: str = "single"            # "single": rendered partial views (graspapp data render); "full": mesh surface
     num_points: int = 1024
