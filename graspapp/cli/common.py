@@ -8,9 +8,9 @@ from pathlib import Path
 
 from graspapp.config import apply_overrides, from_dict, read_toml, to_dict
 from graspapp.pipeline import PipelineConfig
-from graspapp.robots import robots_dir
+from graspapp.robots import configs_dir
 
-DEFAULT_CONFIG = robots_dir().parent / "configs" / "pipeline.toml"
+DEFAULT_CONFIG = configs_dir() / "pipeline.toml"
 
 
 def add_config_args(p) -> None:

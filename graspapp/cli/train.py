@@ -19,9 +19,9 @@ from pathlib import Path
 
 from graspapp.config import apply_overrides, from_dict, read_toml
 from graspapp.errors import InputError
-from graspapp.robots import robots_dir
+from graspapp.robots import configs_dir
 
-DEFAULT_TRAIN = robots_dir().parent / "configs" / "train.toml"
+DEFAULT_TRAIN = configs_dir() / "train.toml"
 
 
 def add_parser(sub) -> None:
