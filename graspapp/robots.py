@@ -30,9 +30,23 @@ from graspapp.types import CameraIntrinsics
 CACHE_DIR = Path(os.environ.get("GRASPAPP_CACHE", Path.home() / ".cache" / "graspapp"))
 
 
+def _installed(name: str) -> Path:
+    """``robots`` or ``configs``: inside the package when installed from a wheel
+    (``graspapp/_robots``), else the repository's top-level folder (a source checkout)."""
+    here = Path(__file__).resolve().parent
+    packaged = here / f"_{name}"
+    return packaged if packaged.is_dir() else here.parent / name
+
+
 def robots_dir() -> Path:
+    """The robot and gripper descriptions; ``GRASPAPP_ROBOTS`` points to another folder."""
     env = os.environ.get("GRASPAPP_ROBOTS")
-    return Path(env) if env else Path(__file__).resolve().parent.parent / "robots"
+    return Path(env) if env else _installed("robots")
+
+
+def configs_dir() -> Path:
+    """The shipped pipeline, dataset and training presets (not moved by ``GRASPAPP_ROBOTS``)."""
+    return _installed("configs")
 
 
 @dataclass(frozen=True)
@@ -59,11 +73,53 @@ class ObservationSpec:
 
 
 @dataclass(frozen=True)
+class KeepOutSpec:
+    """A box the arm must never enter (a wall, a fixture, a person's side of the bench)."""
+
+    name: str
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class WorkcellSpec:
     support_xy: tuple[float, float]
     support_size: tuple[float, float, float]
     bin_xy: tuple[float, float]
     bin_size: tuple[float, float, float]
+    keep_out: tuple[KeepOutSpec, ...] = ()
+
+
+@dataclass(frozen=True)
+class Box:
+    """A static box of the cell: full extents ``size`` (3,) m, centre pose T_world_box."""
+
+    name: str
+    T_world_box: np.ndarray
+    size: tuple[float, float, float]
+
+
+def workcell_boxes(workcell: WorkcellSpec) -> list[Box]:
+    """The cell's static boxes in the robot base frame: table (top at z = 0), support, bin."""
+    def at(x, y, z):
+        T = np.eye(4)
+        T[:3, 3] = [x, y, z]
+        return T
+
+    sx, sy = workcell.support_xy
+    ss = workcell.support_size
+    bx, by = workcell.bin_xy
+    bl, bw, bh = workcell.bin_size
+    t = 0.01
+    return [
+        Box("table", at(0.45, 0.0, -0.02), (2.2, 2.2, 0.04)),
+        Box("support", at(sx, sy, ss[2] / 2), tuple(ss)),
+        Box("bin_floor", at(bx, by, t / 2), (bl, bw, t)),
+        Box("bin_wall_x0", at(bx - bl / 2 + t / 2, by, bh / 2), (t, bw, bh)),
+        Box("bin_wall_x1", at(bx + bl / 2 - t / 2, by, bh / 2), (t, bw, bh)),
+        Box("bin_wall_y0", at(bx, by - bw / 2 + t / 2, bh / 2), (bl, t, bh)),
+        Box("bin_wall_y1", at(bx, by + bw / 2 - t / 2, bh / 2), (bl, t, bh)),
+    ]
 
 
 @dataclass(frozen=True)
@@ -122,6 +178,16 @@ class RobotSpec:
     @property
     def dof(self) -> int:
         return len(self.arm_joints)
+
+    @property
+    def keep_out(self) -> list[Box]:
+        """The robot file's keep-out zones as boxes (checked by the safety layer)."""
+        out = []
+        for k in self.workcell.keep_out:
+            T = np.eye(4)
+            T[:3, 3] = k.center
+            out.append(Box(f"keep_out:{k.name}", T, tuple(k.size)))
+        return out
 
     def resolved_urdf(self) -> Path:
         """The URDF with ``package://`` mesh URIs made absolute (PyBullet needs that)."""

@@ -13,9 +13,13 @@ from graspapp.types import JointTrajectory
 D = 2
 
 
-def line(a, b, n=5):
-    q = np.linspace(a, b, n)
-    return JointTrajectory(("j1", "j2"), 0.1, q, np.zeros_like(q), np.zeros_like(q))
+def line(a, b, n=41, dt=0.1):
+    """A straight joint line from rest to rest (cosine profile: at most 0.4 rad/s and
+    0.31 rad/s^2 for 1 rad, under the 1 rad/s and 1 rad/s^2 limits)."""
+    s = (1 - np.cos(np.pi * np.linspace(0, 1, n))) / 2
+    q = np.asarray(a, float) + s[:, None] * (np.asarray(b, float) - np.asarray(a, float))
+    v = np.gradient(q, dt, axis=0)
+    return JointTrajectory(("j1", "j2"), dt, q, v, np.gradient(v, dt, axis=0))
 
 
 class FakeArm(Arm):
@@ -26,6 +30,7 @@ class FakeArm(Arm):
         self.q = np.zeros(D)
         self.executed = []
         self.fail_on = fail_on
+        self.stops = 0
 
     def read_joints(self):
         return self.q.copy()
@@ -37,21 +42,26 @@ class FakeArm(Arm):
         self.q = traj.positions[-1].copy()
         return MotionResult("ok", traj.duration)
 
+    def stop(self):
+        self.stops += 1
+
 
 class FakeGripper(Gripper):
     max_width = 0.08
 
-    def __init__(self, holds=(True, True)):
-        """``holds``: what successive state() checks after closing report."""
-        self.width, self.holds, self.checks = self.max_width, list(holds), 0
+    def __init__(self, safety, holds=(True, True), closes_on=0.05):
+        """``holds``: what successive state() checks after closing report; ``closes_on``:
+        the width the fingers stop at (0: nothing between them)."""
+        super().__init__(safety)
+        self.width, self.holds, self.checks, self.closes_on = self.max_width, list(holds), 0, closes_on
 
-    def move(self, width, speed=0.1):
+    def _move(self, width, speed):
         self.width = width
         return self.state()
 
-    def grasp(self, width=0.0, force=40.0, speed=0.05):
-        self.width = 0.05
-        return GripperState(self.width, True)
+    def _grasp(self, width, force, speed):
+        self.width = self.closes_on
+        return GripperState(self.width, self.closes_on > 0)
 
     def state(self):
         if self.width < self.max_width and self.holds:
@@ -78,10 +88,16 @@ class FakeHardware(RobotHardware):
 
 
 def limits(**kw):
-    base = dict(lower=-np.ones(D) * 3, upper=np.ones(D) * 3, max_velocity=np.ones(D), max_acceleration=np.ones(D),
-                workspace_min=-np.ones(3) * 5, workspace_max=np.ones(3) * 5, tool_position=lambda q: np.r_[q, 0.0])
+    base = dict(joint_names=("j1", "j2"), lower=-np.ones(D) * 3, upper=np.ones(D) * 3, max_velocity=np.ones(D),
+                max_acceleration=np.ones(D), workspace_min=-np.ones(3) * 5, workspace_max=np.ones(3) * 5,
+                tool_position=lambda q: np.r_[q, 0.0], max_gripper_width=0.08, max_gripper_force=70.0)
     base.update(kw)
     return SafetyLimits(**base)
+
+
+def fake(arm=None, **gripper):
+    s = limits()
+    return FakeHardware(arm or FakeArm(s), FakeGripper(s, **gripper))
 
 
 def plan():
@@ -90,7 +106,7 @@ def plan():
 
 
 def test_full_sequence_and_context_manager():
-    hw = FakeHardware(FakeArm(limits()), FakeGripper())
+    hw = fake()
     with hw:
         assert hw.connected
         stages = execute_pick(hw, plan(), grasp_force=40.0)
@@ -102,12 +118,12 @@ def test_full_sequence_and_context_manager():
 @pytest.mark.parametrize("holds, reason", [((False,), "slipped during lift"),
                                            ((True, False), "dropped during transfer")])
 def test_lost_object_is_classified(holds, reason):
-    stages = execute_pick(FakeHardware(FakeArm(limits()), FakeGripper(holds)), plan(), grasp_force=40.0)
+    stages = execute_pick(fake(holds=holds), plan(), grasp_force=40.0)
     assert stages[-1].status == reason
 
 
 def test_collision_stops_the_sequence():
-    hw = FakeHardware(FakeArm(limits(), fail_on=2), FakeGripper())
+    hw = fake(FakeArm(limits(), fail_on=2))
     stages = execute_pick(hw, plan(), grasp_force=40.0)
     assert stages[-1].name == "approach" and stages[-1].status == "collision during execution"
     assert len(hw.arm.executed) == 2
@@ -117,6 +133,56 @@ def test_safety_is_checked_before_any_motion():
     arm = FakeArm(limits(workspace_max=np.array([0.5, 5, 5])))
     with pytest.raises(SafetyError, match="workspace"):
         arm.execute(plan().to_pregrasp)
-    stages = execute_pick(FakeHardware(arm, FakeGripper()), plan(), grasp_force=40.0)
+    stages = execute_pick(fake(arm), plan(), grasp_force=40.0)
     assert stages[-1].status == "safety stop" and "workspace" in stages[-1].detail["error"]
     assert arm.executed == []  # refused before moving, and the sequence stopped there
+
+
+def test_a_missed_grasp_is_not_a_slip():
+    stages = execute_pick(fake(closes_on=0.0), plan(), grasp_force=40.0)
+    assert stages[-1].name == "close" and stages[-1].status == "missed grasp"
+
+
+class PushingGripper(FakeGripper):
+    """Closing pushes the arm 0.05 rad off its planned start of the lift."""
+
+    def __init__(self, safety, arm):
+        super().__init__(safety)
+        self.arm = arm
+
+    def _grasp(self, width, force, speed):
+        self.arm.q = self.arm.q + [0.0, 0.05]
+        return super()._grasp(width, force, speed)
+
+
+def test_the_lift_is_retimed_from_the_joints_after_closing():
+    def retime(q, traj):
+        return line(q, traj.positions[-1])
+
+    s = limits()
+    arm = FakeArm(s)
+    refused = execute_pick(FakeHardware(arm, PushingGripper(s, arm)), plan(), grasp_force=40.0)
+    assert refused[-1].name == "lift" and refused[-1].status == "safety stop"   # without re-timing
+    arm = FakeArm(s)
+    stages = execute_pick(FakeHardware(arm, PushingGripper(s, arm)), plan(), grasp_force=40.0, retime=retime)
+    assert all(st.ok for st in stages) and stages[4].detail["pushed_rad"] == 0.05
+
+
+class InterruptedArm(FakeArm):
+    def _execute(self, traj):
+        raise KeyboardInterrupt
+
+
+def test_ctrl_c_mid_motion_stops_the_arm():
+    arm = InterruptedArm(limits())
+    with pytest.raises(KeyboardInterrupt):
+        arm.execute(plan().to_pregrasp)
+    assert arm.stops == 1
+
+
+def test_gripper_commands_are_checked():
+    g = FakeGripper(limits())
+    with pytest.raises(SafetyError, match="force 500"):
+        g.grasp(0.0, force=500.0)
+    with pytest.raises(SafetyError, match="width 0.2"):
+        g.move(0.2)

@@ -3,18 +3,27 @@ force, lift, transfer above the bin, open.
 
 Each step is a ``StageResult``; the first failing step ends the sequence with one reason:
 "collision during execution", "safety stop" (the safety limits refused a motion before it
-started), "slipped during lift" or "dropped during transfer". Whether
-the object ended in the bin is for the caller to judge (a simulator knows; a real cell
-asks its own sensor).
+started), "missed grasp" (the fingers closed on nothing), "slipped during lift", "dropped
+during transfer", and on real arms "protective stop", "reflex" or "connection lost".
+Whether the object ended in the bin is for the caller to judge (a simulator knows; a real
+cell asks its own sensor).
+
+The closing fingers may push the arm off the planned start of the lift (a centimetre or two
+on a compliant arm): the lift is re-timed from the joints read after closing (``retime``),
+so that is no "safety stop".
 
 Example::
 
-    stages = execute_pick(hw, plan, grasp_force=40.0)
+    stages = execute_pick(hw, plan, grasp_force=40.0, retime=planner.retime_from)
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from dataclasses import replace
+
+import numpy as np
 
 from graspapp.hardware.base import RobotHardware
 from graspapp.hardware.safety import SafetyError
@@ -22,18 +31,26 @@ from graspapp.motion.pick_planner import PickPlan
 from graspapp.types import JointTrajectory, StageResult
 
 
-def _motion(hw: RobotHardware, name: str, traj: JointTrajectory) -> StageResult:
+# MotionResult status -> failure reason
+REASONS = {"ok": "ok", "collision": "collision during execution", "tracking_error": "collision during execution",
+           "protective_stop": "protective stop", "reflex": "reflex", "emergency_stop": "protective stop",
+           "connection_lost": "connection lost"}
+
+
+def motion_stage(hw: RobotHardware, name: str, traj: JointTrajectory) -> StageResult:
+    """Run one motion as a stage: a safety refusal (before moving) or a failed motion is
+    the stage's status, never an exception."""
     t = time.perf_counter()
     try:
         res = hw.arm.execute(traj)
-    except SafetyError as e:  # refused before moving, e.g. the arm was pushed off the planned start
+    except SafetyError as e:  # refused before moving
         return StageResult(name, "safety stop", time.perf_counter() - t, {"error": str(e)})
-    status = "ok" if res.ok else "collision during execution"
-    return StageResult(name, status, time.perf_counter() - t,
+    return StageResult(name, REASONS[res.status], time.perf_counter() - t,
                        {"motion_seconds": round(res.duration, 3), "result": res.status, "detail": res.detail})
 
 
-def execute_pick(hw: RobotHardware, plan: PickPlan, grasp_force: float) -> list[StageResult]:
+def execute_pick(hw: RobotHardware, plan: PickPlan, grasp_force: float,
+                 retime: Callable[[np.ndarray, JointTrajectory], JointTrajectory] | None = None) -> list[StageResult]:
     stages: list[StageResult] = []
 
     def done() -> bool:
@@ -43,15 +60,25 @@ def execute_pick(hw: RobotHardware, plan: PickPlan, grasp_force: float) -> list[
     hw.gripper.move(hw.gripper.max_width)
     stages.append(StageResult("open", "ok", time.perf_counter() - t))
     for name, traj in (("pregrasp", plan.to_pregrasp), ("approach", plan.approach)):
-        stages.append(_motion(hw, name, traj))
+        stages.append(motion_stage(hw, name, traj))
         if done():
             return stages
     t = time.perf_counter()
     state = hw.gripper.grasp(width=0.0, force=grasp_force)
-    stages.append(StageResult("close", "ok", time.perf_counter() - t, {"width": round(state.width, 4)}))
-    for name, traj, lost in (("lift", plan.lift, "slipped during lift"),
+    stages.append(StageResult("close", "ok" if state.holding else "missed grasp", time.perf_counter() - t,
+                              {"width": round(state.width, 4)}))
+    if done():
+        return stages
+    lift = plan.lift
+    q = hw.arm.read_joints()
+    pushed = float(np.abs(q - lift.positions[0]).max())
+    if retime is not None and pushed > 1e-4:
+        lift = retime(q, lift)
+    for name, traj, lost in (("lift", lift, "slipped during lift"),
                              ("transfer", plan.transfer, "dropped during transfer")):
-        stages.append(_motion(hw, name, traj))
+        stages.append(motion_stage(hw, name, traj))
+        if name == "lift":
+            stages[-1] = replace(stages[-1], detail={**stages[-1].detail, "pushed_rad": round(pushed, 4)})
         if done():
             return stages
         if not hw.gripper.state().holding:

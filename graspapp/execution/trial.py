@@ -13,12 +13,13 @@ Example::
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from graspapp.errors import GraspAppError
-from graspapp.execution import execute_pick
+from graspapp.execution.pick import execute_pick, motion_stage
 from graspapp.geometry.se3 import invert, look_at
 from graspapp.hardware.pybullet_sim import PyBulletHardware
 from graspapp.hardware.safety import SafetyLimits
@@ -30,8 +31,9 @@ from graspapp.sim.scene import Workcell
 from graspapp.types import Observation, StageResult
 from graspapp.viz import draw_grasps, save_rgb
 
-FAILURE_REASONS = ("object unstable on support", "object not visible", "no grasps", "none above threshold", "no IK", "no collision-free plan",
-                   "collision during execution", "safety stop", "slipped during lift", "dropped during transfer", "missed bin")
+FAILURE_REASONS = ("object unstable on support", "object not visible", "no grasps", "none above threshold", "no IK",
+                   "no collision-free plan", "collision during execution", "safety stop", "protective stop", "reflex",
+                   "connection lost", "missed grasp", "slipped during lift", "dropped during transfer", "missed bin")
 
 
 def _stage_dict(s: StageResult) -> dict:
@@ -57,7 +59,7 @@ def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None =
             record.update(failure_reason="object unstable on support", stages=[_stage_dict(s) for s in stages])
             return record
         pipe.add_workcell_boxes(cell.boxes)
-        hw = PyBulletHardware(cell, SafetyLimits.for_robot(robot, pipe.kin),
+        hw = PyBulletHardware(cell, SafetyLimits.for_robot(robot, pipe.kin, boxes=cell.boxes),
                               np.random.default_rng(seed + 1) if pipe.cfg.sim.depth_noise else None)
         record["object_pose_world"] = np.round(T_world_obj, 5).tolist()
         stages.append(StageResult("scene", "ok", time.perf_counter() - t))
@@ -86,10 +88,10 @@ def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, t
         stages.append(StageResult("observe", "no collision-free plan", time.perf_counter() - t,
                                   {"error": "no reachable observation pose"}))
         return "no collision-free plan"
-    res = hw.arm.execute(traj)
-    if not res.ok:
-        stages.append(StageResult("observe", "collision during execution", time.perf_counter() - t, {"detail": res.detail}))
-        return "collision during execution"
+    moved = motion_stage(hw, "observe", traj)
+    if not moved.ok:
+        stages.append(replace(moved, seconds=time.perf_counter() - t))
+        return moved.status
     frame = hw.camera.capture()
     obs = Observation(frame.depth, frame.labels == cell.object_body, frame.intrinsics, frame.T_world_cam, frame.rgb)
     stages.append(StageResult("observe", "ok", time.perf_counter() - t, {"motion_seconds": round(traj.duration, 3)}))
@@ -121,7 +123,7 @@ def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, t
     record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(ranked.scores[plan.grasp_index]), 4),
                               "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
                               "frame": "world", "convention": "acronym"}
-    exec_stages = execute_pick(hw, plan, pipe.gripper.grasp_force)
+    exec_stages = execute_pick(hw, plan, pipe.gripper.grasp_force, retime=pipe.planner.retime_from)
     stages.extend(exec_stages)
     failed = next((s.status for s in exec_stages if not s.ok), None)
     if failed:

@@ -44,6 +44,7 @@ class GripperSpec:
     palm_size: tuple[float, float, float]
     grasp_force: float
     pad_friction: float
+    max_force: float = 70.0   # N: the most a grasp command may ask for (the hand's continuous rating)
 
 
 CONVENTIONS = ("acronym", "contact_graspnet", "franka_hand_link", "tcp")

@@ -1,9 +1,11 @@
 """The small interface the pick sequence is written against.
 
 An adapter (PyBullet, a real arm's SDK, a test fake) subclasses ``Arm``, ``Gripper`` and
-``Camera`` and bundles them in a ``RobotHardware`` used as a context manager. ``Arm.execute``
-checks every trajectory against the ``SafetyLimits`` before anything moves; adapters only
-implement ``_execute``.
+``Camera`` and bundles them in a ``RobotHardware`` used as a context manager. Safety lives
+here, once: ``Arm.execute`` checks every trajectory and ``Gripper.move`` / ``grasp`` every
+command against the ``SafetyLimits`` before anything moves, and an exception or Ctrl-C
+while a motion runs calls ``Arm.stop()`` before it propagates. Adapters implement
+``_execute``, ``_move``, ``_grasp``, ``stop`` and (where the hardware has one) ``recover``.
 
 Example::
 
@@ -24,13 +26,23 @@ from graspapp.hardware.safety import SafetyLimits
 from graspapp.types import CameraIntrinsics, JointTrajectory, RGBDFrame
 
 
+MOTION_STATUSES = ("ok", "collision", "tracking_error", "protective_stop", "reflex", "emergency_stop",
+                   "connection_lost")
+
+
 @dataclass(frozen=True)
 class MotionResult:
-    """status: "ok", "collision" (unexpected contact / protective stop) or "tracking_error"."""
+    """status: "ok"; "collision" (unexpected contact) or "tracking_error" (blocked short of
+    the path); on real arms also "protective_stop" (UR), "reflex" (Franka: a libfranka
+    error aborted the motion), "emergency_stop", "connection_lost". ``duration`` s."""
 
     status: str
     duration: float
     detail: str = ""
+
+    def __post_init__(self):
+        if self.status not in MOTION_STATUSES:
+            raise ValueError(f"motion status '{self.status}' is not one of {MOTION_STATUSES}")
 
     @property
     def ok(self) -> bool:
@@ -39,8 +51,9 @@ class MotionResult:
 
 @dataclass(frozen=True)
 class GripperState:
-    """width: finger opening in metres; holding: the fingers stopped on something before
-    closing fully (the usual real-gripper grasp signal)."""
+    """width: finger opening in metres; holding: the fingers are on an object (a real
+    gripper's grasp signal: stopped before closing fully; the simulator also checks both
+    pads touch it)."""
 
     width: float
     holding: bool
@@ -57,24 +70,47 @@ class Arm(ABC):
         """Current joint positions (D,) in rad, ordered as ``joint_names``."""
 
     def execute(self, trajectory: JointTrajectory) -> MotionResult:
-        """Check ``trajectory`` against the safety limits, then run it to the end."""
+        """Check ``trajectory`` against the safety limits, then run it to the end. Anything
+        raised while it runs (Ctrl-C included) stops the arm first."""
         self.safety.check(trajectory, self.read_joints())
-        return self._execute(trajectory)
+        try:
+            return self._execute(trajectory)
+        except BaseException:
+            self.stop()
+            raise
 
     @abstractmethod
     def _execute(self, trajectory: JointTrajectory) -> MotionResult: ...
+
+    @abstractmethod
+    def stop(self) -> None:
+        """Stop now and hold position (idempotent; safe to call when not moving)."""
+
+    def recover(self) -> None:
+        """Clear a reflex or protective stop so motion can resume (where the hardware has one)."""
 
 
 class Gripper(ABC):
     max_width: float
 
-    @abstractmethod
+    def __init__(self, safety: SafetyLimits):
+        self.safety = safety
+
     def move(self, width: float, speed: float = 0.1) -> GripperState:
         """Open or close to ``width`` metres without force control."""
+        self.safety.check_gripper(width)
+        return self._move(width, speed)
 
-    @abstractmethod
     def grasp(self, width: float = 0.0, force: float = 40.0, speed: float = 0.05) -> GripperState:
         """Close towards ``width`` until squeezing with ``force`` newtons."""
+        self.safety.check_gripper(width, force)
+        return self._grasp(width, force, speed)
+
+    @abstractmethod
+    def _move(self, width: float, speed: float) -> GripperState: ...
+
+    @abstractmethod
+    def _grasp(self, width: float, force: float, speed: float) -> GripperState: ...
 
     @abstractmethod
     def state(self) -> GripperState: ...

@@ -94,9 +94,13 @@ class PyBulletArm(Arm):
             return MotionResult("tracking_error", t_end, f"stopped {err:.3f} rad short of the goal")
         return MotionResult("ok", t_end)
 
+    def stop(self) -> None:
+        self._hold(self.read_joints())
+
 
 class PyBulletGripper(Gripper):
-    def __init__(self, cell: Workcell):
+    def __init__(self, cell: Workcell, safety: SafetyLimits):
+        super().__init__(safety)
         self.cell = cell
         self.kw = cell.kw
         self.spec = cell.robot.gripper
@@ -135,21 +139,25 @@ class PyBulletGripper(Gripper):
             if still > 24:
                 break
 
-    def move(self, width: float, speed: float = 0.1) -> GripperState:
+    def _move(self, width: float, speed: float) -> GripperState:
         width = float(np.clip(width, 0.0, self.max_width))
         self._command(width, 20.0)
         self._run(width)
         return self.state()
 
-    def grasp(self, width: float = 0.0, force: float = 40.0, speed: float = 0.05) -> GripperState:
+    def _grasp(self, width: float, force: float, speed: float) -> GripperState:
         target = max(0.0, width - 0.01)  # aim past the object so the force builds up
         self._command(target, force)
         self._run(target, max_seconds=3.0)
         return self.state()
 
     def state(self) -> GripperState:
+        """Holding: stopped open by more than 1 mm, with both finger links touching the object."""
         w = float(sum(s[0] for s in pb.getJointStates(self.cell.robot_body, self.ids, **self.kw)))
-        return GripperState(width=w, holding=w > 0.003)
+        body = self.cell.object_body
+        touching = set() if body is None else {c[3] for c in pb.getContactPoints(self.cell.robot_body, body,
+                                                                                  **self.kw)}
+        return GripperState(width=w, holding=w > 0.001 and set(self.ids) <= touching)
 
 
 class PyBulletCamera(Camera):
@@ -172,7 +180,7 @@ class PyBulletHardware(RobotHardware):
     def __init__(self, cell: Workcell, safety: SafetyLimits, depth_noise_rng: np.random.Generator | None = None):
         self.cell = cell
         self.arm = PyBulletArm(cell, safety)
-        self.gripper = PyBulletGripper(cell)
+        self.gripper = PyBulletGripper(cell, safety)
         self.camera = PyBulletCamera(cell, depth_noise_rng)
 
     def connect(self) -> None:

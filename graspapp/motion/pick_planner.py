@@ -38,6 +38,13 @@ class PlannerConfig:
     dt: float = 0.004               # s, trajectory sample time
     max_joint_step: float = 0.15    # rad between consecutive straight-line waypoints
     max_backoff: float = 0.02       # m a grasp may be made shallower to clear the workcell
+    speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
+                                    # of the limits (graspapp pick: 0.1 on a real arm)
+
+    def __post_init__(self):
+        if not 0.0 < self.speed <= 1.0:
+            from graspapp.errors import ConfigError
+            raise ConfigError(f"planner.speed must be in (0, 1] (a fraction of the joint limits), got {self.speed}")
 
 
 @dataclass(frozen=True)
@@ -76,8 +83,8 @@ class PickPlanner:
         self.kin, self.world, self.cfg = kin, world, cfg
         self.robot = kin.robot
         r = self.robot
-        self.vmax = r.velocity_limits * r.velocity_scale
-        self.amax = r.acceleration_limits * r.acceleration_scale
+        self.vmax = r.velocity_limits * min(r.velocity_scale, cfg.speed)
+        self.amax = r.acceleration_limits * min(r.acceleration_scale, cfg.speed)
         self.jmax = r.jerk_limits * r.jerk_scale
 
     # -- building blocks ------------------------------------------------------------------
@@ -108,6 +115,13 @@ class PickPlanner:
     def time(self, path: np.ndarray) -> JointTrajectory:
         return time_parameterize(path, self.vmax, self.amax, self.jmax, dt=self.cfg.dt,
                                  joint_names=self.robot.arm_joints)
+
+    def retime_from(self, q_now: np.ndarray, traj: JointTrajectory) -> JointTrajectory:
+        """``traj``'s path (a straight line, sampled) started from ``q_now`` instead (the arm
+        was pushed a little, e.g. by the closing fingers), ending where it ended, timed under
+        the same limits."""
+        path = traj.positions[:: max(1, len(traj.positions) // 20)]
+        return self.time(np.vstack([q_now, path[1:], traj.positions[-1:]]))
 
     def move(self, q_start, q_goal, mode: Mode, seed: int) -> JointTrajectory | None:
         path = plan_rrt_connect(q_start, q_goal, self.valid(mode), self.kin.sample_lower, self.kin.sample_upper,

@@ -20,6 +20,12 @@ from graspapp.types import JointTrajectory
 
 # Segments whose directions differ by less than this are timed as one profile.
 COLLINEAR_RAD = np.radians(3.0)
+# Inside a profile the joint velocity turns at every knot: v |du_j| within one sample. The
+# safety layer measures accelerations over ACCEL_WINDOW; KNOT_SHARE of each joint's
+# acceleration limit is kept for those turns (the path's own ramp gets the rest), so that
+# the velocity change over any window stays within the limit.
+ACCEL_WINDOW = 0.02
+KNOT_SHARE = 0.2
 
 
 def _split_runs(path: np.ndarray) -> list[np.ndarray]:
@@ -42,9 +48,11 @@ def _time_run(run: np.ndarray, vmax, amax, jmax, dt: float):
     if len(seg) == 0:
         z = np.zeros((1, run.shape[1]))
         return run[:1], z, z
-    dirs = np.abs(seg / lengths[:, None]) + 1e-12
-    v = np.min(vmax / dirs)
-    a = np.min(amax / dirs)
+    units = seg / lengths[:, None]
+    dirs = np.abs(units) + 1e-12
+    turn = np.abs(np.diff(units, axis=0)) + 1e-12  # (knots, D): the turn of each joint's direction
+    v = min(np.min(vmax / dirs), np.min(KNOT_SHARE * amax * ACCEL_WINDOW / turn) if len(turn) else np.inf)
+    a = np.min((1 - KNOT_SHARE) * amax / dirs)
     j = np.min(jmax / dirs)
     total = lengths.sum()
     inp = InputParameter(1)
@@ -55,21 +63,22 @@ def _time_run(run: np.ndarray, vmax, amax, jmax, dt: float):
     result = Ruckig(1).calculate(inp, traj)
     if result not in (Result.Working, Result.Finished):
         raise GraspAppError(f"Ruckig failed to time a path of length {total:.4f} rad: {result}")
+    # Stretched to a whole number of samples, so every sample is exactly dt apart (a short
+    # last interval would make the declared dt a lie at every segment's end): time scaled by
+    # T / T_n <= 1 lowers velocity and acceleration, never raises them.
     T = traj.duration
-    times = np.arange(0.0, T + dt * 0.5, dt)
-    if times[-1] < T:
-        times = np.append(times, T)
-    s, sd, sdd = (np.array(x) for x in zip(*(traj.at_time(t) for t in times)))
-    s, sd, sdd = s[:, 0], sd[:, 0], sdd[:, 0]
+    n = max(1, int(np.ceil(T / dt - 1e-9)))
+    k = T / (n * dt)
+    s, sd, sdd = (np.array(x) for x in zip(*(traj.at_time(t * k) for t in np.arange(n + 1) * dt)))
+    s, sd, sdd = s[:, 0], sd[:, 0] * k, sdd[:, 0] * k * k
     s = np.clip(s, 0.0, total)
     s[-1] = total
     cum = np.concatenate([[0.0], np.cumsum(lengths)])
     idx = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1)
-    unit = seg / lengths[:, None]
-    pos = run[:-1][idx] + unit[idx] * (s - cum[idx])[:, None]
+    pos = run[:-1][idx] + units[idx] * (s - cum[idx])[:, None]
     pos[-1] = run[-1]
-    vel = unit[idx] * sd[:, None]
-    acc = unit[idx] * sdd[:, None]
+    vel = units[idx] * sd[:, None]
+    acc = units[idx] * sdd[:, None]
     vel[-1] = 0.0
     acc[-1] = 0.0
     return pos, vel, acc

@@ -12,28 +12,17 @@ Example::
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
-
 import numpy as np
 import pybullet as pb
 from scipy.spatial.transform import Rotation
 
 from graspapp.errors import GraspAppError
 from graspapp.geometry.se3 import make_pose, pose_from_pos_quat
-from graspapp.robots import RobotSpec
+from graspapp.robots import Box, RobotSpec, workcell_boxes
 from graspapp.sim.objects import ObjectSpec, spawn_object
 
 SIM_DT = 1.0 / 240.0
 SOLVER_ITERATIONS = 150  # grasp contacts converge slowly below ~150 PGS iterations (measured: docs/experiments.md)
-
-
-@dataclass(frozen=True)
-class Box:
-    """A static box: full extents ``size`` (3,) m, centre pose T_world_box."""
-
-    name: str
-    T_world_box: np.ndarray
-    size: tuple[float, float, float]
 
 
 class Workcell:
@@ -45,7 +34,7 @@ class Workcell:
         kw = self.kw = dict(physicsClientId=self.client)
         pb.setGravity(0, 0, -9.81, **kw)
         pb.setPhysicsEngineParameter(fixedTimeStep=SIM_DT, numSolverIterations=SOLVER_ITERATIONS, **kw)
-        self.boxes = self._layout()
+        self.boxes = workcell_boxes(robot.workcell)
         self.static_bodies = {b.name: self._static_box(b) for b in self.boxes}
         self.robot_body = pb.loadURDF(str(robot.resolved_urdf()), [0, 0, 0], [0, 0, 0, 1], useFixedBase=True,
                                       flags=pb.URDF_USE_INERTIA_FROM_FILE, **kw)
@@ -57,23 +46,6 @@ class Workcell:
         self.object_spec: ObjectSpec | None = None
 
     # -- layout -------------------------------------------------------------------------
-    def _layout(self) -> list[Box]:
-        wc = self.robot.workcell
-        sx, sy = wc.support_xy
-        ss = wc.support_size
-        bx, by = wc.bin_xy
-        bl, bw, bh = wc.bin_size
-        t = 0.01
-        return [
-            Box("table", make_pose(t=[0.45, 0.0, -0.02]), (2.2, 2.2, 0.04)),
-            Box("support", make_pose(t=[sx, sy, ss[2] / 2]), tuple(ss)),
-            Box("bin_floor", make_pose(t=[bx, by, t / 2]), (bl, bw, t)),
-            Box("bin_wall_x0", make_pose(t=[bx - bl / 2 + t / 2, by, bh / 2]), (t, bw, bh)),
-            Box("bin_wall_x1", make_pose(t=[bx + bl / 2 - t / 2, by, bh / 2]), (t, bw, bh)),
-            Box("bin_wall_y0", make_pose(t=[bx, by - bw / 2 + t / 2, bh / 2]), (bl, t, bh)),
-            Box("bin_wall_y1", make_pose(t=[bx, by + bw / 2 - t / 2, bh / 2]), (bl, t, bh)),
-        ]
-
     def _static_box(self, box: Box) -> int:
         half = [s / 2 for s in box.size]
         color = {"table": (0.75, 0.72, 0.68, 1), "support": (0.35, 0.35, 0.4, 1)}.get(box.name, (0.2, 0.35, 0.6, 1))

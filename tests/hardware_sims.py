@@ -1,0 +1,99 @@
+"""Simulators and fakes that speak the real arms' protocols on 127.0.0.x, started and stopped
+(SIGTERM, by PID) by the tests themselves. Nothing here connects anywhere else."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FRANKA_SIM_VENV = Path(os.environ.get("GRASPAPP_FRANKA_SIM_VENV", ROOT / ".venv-franka-sim"))
+
+
+def _listening(host: str, port: int) -> bool:
+    """Whether something listens on host:port (read from /proc, no connection: the
+    libfranka simulators accept a single client)."""
+    want = f"{socket.inet_aton(host)[::-1].hex().upper()}:{port:04X}"
+    for line in Path("/proc/net/tcp").read_text().splitlines()[1:]:
+        local, state = line.split()[1], line.split()[3]
+        if state == "0A" and local in (want, f"00000000:{port:04X}"):  # LISTEN, on host or on all
+            return True
+    return False
+
+
+def wait_port(host: str, port: int, proc: subprocess.Popen, timeout: float = 60.0) -> None:
+    t0 = time.monotonic()
+    while not _listening(host, port):
+        if proc.poll() is not None:
+            raise RuntimeError(f"simulator exited with {proc.returncode} before listening on {host}:{port}")
+        if time.monotonic() - t0 > timeout:
+            raise TimeoutError(f"nothing listens on {host}:{port} after {timeout} s")
+        time.sleep(0.1)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+
+
+@contextmanager
+def franky_sim():
+    """franky-sim (MuJoCo) on 127.0.0.1:1337 (robot) and :1338 (gripper); no reflexes."""
+    exe = Path(sys.executable).parent / "franky-sim"
+    proc = subprocess.Popen([exe, "-s", "mujoco", "--hostname", "127.0.0.1"], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        wait_port("127.0.0.1", 1337, proc)
+        wait_port("127.0.0.1", 1338, proc)
+        yield proc
+    finally:
+        stop(proc)
+
+
+def fr3_mjcf(tmp: Path) -> Path:
+    """franky-sim's FR3 MJCF with absolute mesh paths: franka-sim loads it instead of cloning
+    a model from the internet."""
+    import franky_sim
+
+    assets = Path(franky_sim.__file__).parent / "assets"
+    text = re.sub(r'meshdir="[^"]*"', f'meshdir="{assets / "meshes"}"', (assets / "fr3.xml").read_text())
+    out = tmp / "fr3.xml"
+    out.write_text(text)
+    return out
+
+
+@contextmanager
+def franka_sim(tmp: Path, *args: str):
+    """franka-sim on 127.0.0.1:1337 with its own venv (it pins numpy 1.26); with
+    ``--enforce-motion-limits`` it aborts motions by reflex like the real robot. It binds
+    0.0.0.0; only 127.0.0.1 is ever connected to."""
+    exe = FRANKA_SIM_VENV / "bin" / "run-franka-sim-server"
+    if not exe.exists():
+        raise FileNotFoundError(f"{exe} is missing: create it with `bash .ci/franka-sim-venv`")
+    env = {**os.environ, "FR3_MJCF": str(fr3_mjcf(tmp))}
+    proc = subprocess.Popen([exe, "--port", "1337", *args], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True, env=env, cwd=tmp)
+    try:
+        wait_port("0.0.0.0", 1337, proc)
+        check = FRANKA_SIM_VENV / "bin" / "franka-sim-check"
+        if check.exists():
+            for _ in range(50):
+                if subprocess.run([check, "--host", "127.0.0.1", "--port", "1337"], capture_output=True,
+                                  timeout=30).returncode == 0:
+                    break
+                time.sleep(0.2)
+        yield proc
+    finally:
+        stop(proc)

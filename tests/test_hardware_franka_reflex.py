@@ -1,0 +1,38 @@
+"""A reflex abort on the FR3 surfaces as an outcome, and recovery works: the adapter against
+franka-sim with --enforce-motion-limits (it aborts like the real robot), in its own venv
+(it pins numpy 1.26: `bash .ci/franka-sim-venv` makes it; .ci/run does)."""
+
+import numpy as np
+import pytest
+
+from hardware_sims import FRANKA_SIM_VENV, franka_sim
+from graspapp.hardware.franka import FrankaHardware
+from graspapp.hardware.safety import SafetyLimits
+from graspapp.motion.kinematics import Kinematics
+from graspapp.motion.timing import time_parameterize
+from graspapp.robots import load_robot
+
+pytest.importorskip("franky", reason="the franka extra is not installed: pip install -e '.[test]'")
+if not (FRANKA_SIM_VENV / "bin" / "run-franka-sim-server").exists():
+    pytest.skip(f"franka-sim's venv {FRANKA_SIM_VENV} is missing: bash .ci/franka-sim-venv", allow_module_level=True)
+
+
+def test_a_reflex_is_an_outcome_and_recovery_works(tmp_path):
+    robot = load_robot("fr3")
+    kin = Kinematics(robot)
+    safety = SafetyLimits.for_robot(robot, kin)  # full speed allowed: the simulator is what refuses
+    with franka_sim(tmp_path, "--enforce-motion-limits"):
+        with FrankaHardware("127.0.0.1", safety, camera=None, realtime=False, joint_names=robot.arm_joints) as hw:
+            q0 = hw.arm.read_joints()
+
+            def move(dq, scale):
+                return time_parameterize(np.stack([hw.arm.read_joints(), q0 + dq]), robot.velocity_limits * scale,
+                                         robot.acceleration_limits * scale, robot.jerk_limits * scale, dt=0.004,
+                                         joint_names=robot.arm_joints)
+
+            fast = hw.arm.execute(move([0.4, 0, 0, 0, 0, 0, 0], 1.0))
+            assert fast.status == "reflex" and "reflex" in fast.detail, fast
+            hw.arm.recover()
+            slow = hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05))
+            assert slow.ok, slow
+            assert abs(hw.arm.read_joints()[0] - (q0[0] + 0.1)) < 0.02
