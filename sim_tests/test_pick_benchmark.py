@@ -11,7 +11,8 @@ from pathlib import Path
 
 import pytest
 
-from graspapp.cli.trial import expand_objects, summarize
+from graspapp.cli.trial import expand_objects
+from graspapp.execution.runlog import summarize
 from graspapp.config import from_dict
 from graspapp.pipeline import Pipeline, PipelineConfig
 from graspapp.sim.objects import list_objects

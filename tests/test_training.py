@@ -103,8 +103,11 @@ def test_ddm_refuses_an_unfinished_or_another_vae(dataset, run, tmp_path):
     train_stage(_cfg(dataset), "ddm", tmp_path)  # the cache of the same VAE is used
     weights = load_file(tmp_path / "vae.safetensors")
     name = next(iter(weights))
-    weights[name] = weights[name] + 1e-3  # a retrained VAE
+    weights[name] = weights[name] + 1e-3  # a retrained VAE, its card naming the new weights
     save_file(weights, tmp_path / "vae.safetensors")
+    import hashlib
+    card["weights_sha256"] = hashlib.sha256((tmp_path / "vae.safetensors").read_bytes()).hexdigest()
+    (tmp_path / "vae.json").write_text(json.dumps(card))
     with pytest.raises(InputError, match="another VAE"):
         train_stage(_cfg(dataset), "ddm", tmp_path)
     # a cache from before the hash was recorded: older than the VAE weights means another VAE
@@ -113,6 +116,22 @@ def test_ddm_refuses_an_unfinished_or_another_vae(dataset, run, tmp_path):
     os.utime(cache, (0, 0))
     with pytest.raises(InputError, match="another VAE"):
         train_stage(_cfg(dataset), "ddm", tmp_path)
+
+
+def test_weights_that_are_not_their_cards_are_refused(run, tmp_path):
+    """A crash between writing the weights and the card (or a hand-copied file) leaves a
+    pair that does not match: loading refuses it."""
+    import shutil
+
+    from graspapp.errors import InputError
+    from graspapp.models.checkpoint import load_part
+    for f in ("vae.json", "vae.safetensors"):
+        shutil.copy(run / f, tmp_path / f)
+    load_part(tmp_path, "vae")
+    w = load_file(tmp_path / "vae.safetensors")
+    save_file({k: v * 0 for k, v in w.items()}, tmp_path / "vae.safetensors")
+    with pytest.raises(InputError, match="not the file its card"):
+        load_part(tmp_path, "vae")
 
 
 def test_interrupted_vae_resumes_to_the_same_weights(dataset, run, tmp_path):

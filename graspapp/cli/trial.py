@@ -1,20 +1,20 @@
 """``graspapp trial``: full simulated pick trials, the paper's real-robot protocol.
 
-Writes ``DIR/trials.jsonl`` (one line per trial, appended as each finishes, so an
-interrupted run resumes), ``DIR/summary.json`` and ``DIR/config.toml``, and PNG pictures
-(camera view with the ranked grasps and the chosen one; the scene at the end).
+Writes ``DIR/trials.jsonl`` (one line per trial, appended crash-safely as each finishes, so
+an interrupted run resumes; ``graspapp.execution.runlog``), ``DIR/summary.json``,
+``DIR/config.toml`` (a folder holds one config), and PNG pictures (camera view with the
+ranked grasps and the chosen one; the scene at the end).
 """
 
 from __future__ import annotations
 
-import json
-import statistics
 import time
-from collections import Counter
 from pathlib import Path
 
 from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline_config
+from graspapp.config import to_dict
 from graspapp.errors import InputError
+from graspapp.execution.runlog import RunLog
 from graspapp.sim.objects import MESH_SUFFIXES, ObjectSpec, list_objects, resolve_object
 
 DEFAULT_OBJECTS = ["cylinder_can"]
@@ -62,28 +62,6 @@ def expand_objects(items: list[str]) -> list[ObjectSpec]:
     return specs
 
 
-def summarize(records: list[dict]) -> dict:
-    n = len(records)
-    ok = sum(r["success"] for r in records)
-    stage_times: dict[str, list[float]] = {}
-    for r in records:
-        for s in r["stages"]:
-            stage_times.setdefault(s["name"], []).append(s["seconds"])
-    per_object: dict[str, list[bool]] = {}
-    for r in records:
-        per_object.setdefault(r["object"], []).append(r["success"])
-    t2p = [r["observation_to_plan_s"] for r in records if r.get("observation_to_plan_s") is not None
-           and r["failure_reason"] not in ("no IK", "no collision-free plan")]
-    return {
-        "trials": n, "successes": ok, "success_rate": round(ok / n, 4) if n else 0.0,
-        "failures_by_reason": dict(Counter(r["failure_reason"] for r in records if not r["success"])),
-        "median_stage_seconds": {k: round(statistics.median(v), 4) for k, v in stage_times.items()},
-        "median_observation_to_plan_seconds": round(statistics.median(t2p), 4) if t2p else None,
-        "per_object_success_rate": {k: round(sum(v) / len(v), 3) for k, v in per_object.items()},
-        "robots": sorted({r["robot"] for r in records}), "generators": sorted({r["generator"] for r in records}),
-    }
-
-
 def run(args) -> int:
     from graspapp.pipeline import Pipeline
     from graspapp.execution.trial import run_trial
@@ -95,39 +73,32 @@ def run(args) -> int:
     objects = expand_objects(args.objects or DEFAULT_OBJECTS)
     pipe = Pipeline(cfg)
     out = args.out or Path("out") / time.strftime("trial-%Y%m%d-%H%M%S")
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "config.toml").write_text(config_toml(cfg))
-    log = out / "trials.jsonl"
-    done = {}
-    if log.exists():
-        for line in log.read_text().splitlines():
-            try:
-                r = json.loads(line)
-            except json.JSONDecodeError:
-                continue  # a line cut by an interruption: that trial reruns
-            done[(r["object"], r["seed"], r["robot"], r["generator"])] = r
+    log = RunLog(out, result_config(cfg), config_toml(cfg))
     jobs = [(o, args.seed + k) for o in objects for k in range(args.trials)]
     progress = Progress(len(jobs), "trial")
     records = []
-    with log.open("a") as fh:
-        for obj, seed in jobs:
-            key = (obj.name, seed, cfg.robot, cfg.generator.name)
-            if key in done:
-                records.append(done[key])
-                progress.step(f"{obj.name} seed {seed}: already in {log.name}")
-                continue
-            r = run_trial(pipe, obj, seed, out, save_observation=args.save_observation)
-            fh.write(json.dumps(r) + "\n")
-            fh.flush()
-            records.append(r)
-            rate = sum(x["success"] for x in records) / len(records)
-            progress.step(f"{obj.name} seed {seed}: {'success' if r['success'] else r['failure_reason']} "
-                          f"(success so far {rate:.0%})")
-    summary = summarize(records)
-    tmp = out / "summary.json.tmp"
-    tmp.write_text(json.dumps(summary, indent=2))
-    tmp.replace(out / "summary.json")
+    for obj, seed in jobs:
+        done = log.done((obj.name, seed, cfg.robot, cfg.generator.name, cfg.ranking.name, log.hash))
+        if done:
+            records.append(done)
+            progress.step(f"{obj.name} seed {seed}: already in {log.path.name}")
+            continue
+        r = run_trial(pipe, obj, seed, out, save_observation=args.save_observation)
+        log.append(r)
+        records.append(r)
+        rate = sum(x["success"] for x in records) / len(records)
+        progress.step(f"{obj.name} seed {seed}: {'success' if r['success'] else r['failure_reason']} "
+                      f"(success so far {rate:.0%})")
+    summary = log.write_summary(records)
     print(f"{summary['successes']}/{summary['trials']} successful ({summary['success_rate']:.0%}); "
           f"failures: {summary['failures_by_reason'] or 'none'}")
     print(f"median observation -> plan: {summary['median_observation_to_plan_seconds']} s; report in {out}/")
     return 0
+
+
+def result_config(cfg) -> dict:
+    """The resolved config as the run folder keeps it: everything that can change a result
+    (the GUI window does not)."""
+    d = to_dict(cfg)
+    d["sim"].pop("gui", None)
+    return d

@@ -10,6 +10,7 @@ Example::
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import json
 from functools import lru_cache
 from pathlib import Path
@@ -23,6 +24,7 @@ from graspapp.models.graspldm import GraspLDMConfig, GraspVAE, LatentDenoiser
 NUM_TASKS = 3  # top, body, bottom (graspapp.data.sampling.REGIONS)
 WEIGHTS_DIR = Path(__file__).resolve().parent.parent / "weights"
 DEFAULT_WEIGHTS = "graspldm_single"
+LEGACY_IDENTITY_BUFFERS = ("latent_mean", "latent_std")  # absent from checkpoints of before 2026-12-17
 
 
 def list_weights() -> list[str]:
@@ -74,8 +76,18 @@ def load_part(run: Path, part: str, allow_unfinished: bool = False) -> tuple[nn.
         model = GraspVAE(model_config_from(card))
     else:
         model = LatentDenoiser(model_config_from(card), num_tasks=NUM_TASKS if part == "task" else 0)
+    weights = run / f"{part}.safetensors"
+    if "weights_sha256" in card and weights.exists() and \
+            hashlib.sha256(weights.read_bytes()).hexdigest() != card["weights_sha256"]:
+        raise InputError(f"'{weights}' is not the file its card {card_path.name} describes (interrupted while "
+                         f"saving?); resume the stage with `graspapp train {part} --out {run}`")
     try:
-        model.load_state_dict(load_file(run / f"{part}.safetensors"))
+        state = load_file(weights)
+        # denoisers trained before latents were standardised: identity statistics
+        for key in LEGACY_IDENTITY_BUFFERS:
+            if key in model.state_dict() and key not in state:
+                state[key] = model.state_dict()[key]
+        model.load_state_dict(state)
     except (OSError, RuntimeError, ValueError) as e:  # missing, truncated, or another architecture
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise InputError(f"cannot load '{run / (part + '.safetensors')}' with its card: {first}; "

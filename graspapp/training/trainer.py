@@ -22,6 +22,7 @@ Example::
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import sys
@@ -92,11 +93,18 @@ def fit(objective: nn.Module, batch_fn, run: Path, stage: str, *, steps: int, lr
         torch.save({"model": model.state_dict(), "ema": averaged.state_dict(), "optim": opt.state_dict(),
                     "step": step, "wall_s": wall}, tmp)
         tmp.replace(state_path)
+        # weights, then the card naming their hash, each written whole and renamed into place:
+        # a crash leaves the previous pair, or new weights the old card's hash does not match
         weights = {k: v.detach().cpu().contiguous() for k, v in averaged.module.state_dict().items()}
-        save_file(weights, run / f"{stage}.safetensors")
+        wtmp = run / f".{stage}.safetensors.tmp"
+        save_file(weights, wtmp)
+        digest = hashlib.sha256(wtmp.read_bytes()).hexdigest()
         card = dict(meta, stage=stage, steps_done=step, steps=steps, wall_s=round(wall, 1), world_size=world,
-                    device=str(device), final=last)
-        (run / f"{stage}.json").write_text(json.dumps(card, indent=1, default=str))
+                    device=str(device), final=last, weights_sha256=digest)
+        ctmp = run / f".{stage}.json.tmp"
+        ctmp.write_text(json.dumps(card, indent=1, default=str))
+        wtmp.replace(run / f"{stage}.safetensors")
+        ctmp.replace(run / f"{stage}.json")
         plot_metrics(csv_path, run / f"{stage}_loss.png", stage)
 
     objective.train()
