@@ -178,3 +178,39 @@ def test_one_condition_row_broadcasts_over_the_samples():
             for tk, otk in ((None, None), (task, one_task)):
                 full = guided_eps(den, z, torch.full((7,), 500), shape, tk, w)
                 assert torch.allclose(guided_eps(den, z, torch.full((1,), 500), one_shape, otk, w), full, atol=1e-6)
+
+
+def test_standardised_latents_are_learnt_at_their_own_scale():
+    """A denoiser given the latents' statistics diffuses in unit-variance space and samples
+    back at the latents' scale: latents with std 3 and 0.05 around (2, -1) come back with
+    those moments (without the statistics the same training misses the spread by far)."""
+    import torch
+
+    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, diffusion_loss, ddim_sample
+
+    torch.manual_seed(0)
+    cfg = GraspLDMConfig(latent_dim=2, shape_dim=8, denoiser_width=64, denoiser_blocks=2, beta_start=1e-4,
+                         beta_end=0.02)
+    mean, std = torch.tensor([2.0, -1.0]), torch.tensor([3.0, 0.05])
+
+    def train(stats: bool) -> torch.Tensor:
+        torch.manual_seed(0)
+        den = LatentDenoiser(cfg)
+        if stats:
+            den.latent_mean.copy_(mean)
+            den.latent_std.copy_(std)
+        opt = torch.optim.Adam(den.parameters(), 3e-3)
+        shape = torch.zeros(256, 8)
+        for _ in range(400):
+            z0 = mean + std * torch.randn(256, 2)
+            loss = diffusion_loss(den, z0, shape)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        return ddim_sample(den.eval(), torch.zeros(2000, 8), 50, generator=torch.Generator().manual_seed(1))
+
+    z = train(stats=True)
+    assert ((z.mean(0) - mean).abs() < 0.3 * std).all() and torch.allclose(z.std(0), std, rtol=0.25), (
+        z.mean(0), z.std(0))
+    raw = train(stats=False)
+    assert not torch.allclose(raw.std(0), std, rtol=0.25)

@@ -121,6 +121,11 @@ class LatentDenoiser(nn.Module):
         # shapes differ by ~0.08 per dimension, too little for a freshly initialised projection
         self.register_buffer("shape_mean", torch.zeros(cfg.shape_dim))
         self.register_buffer("shape_std", torch.ones(cfg.shape_dim))
+        # ... and of the training grasp latents: diffusion runs on standardised latents (the
+        # scale factor of Rombach et al.'s latent diffusion), so the N(0, I) start of sampling
+        # matches the end of the forward chain whatever scale a VAE's latents took
+        self.register_buffer("latent_mean", torch.zeros(cfg.latent_dim))
+        self.register_buffer("latent_std", torch.ones(cfg.latent_dim))
         self.task = nn.Embedding(num_tasks, cond_dim) if num_tasks else None
         if cfg.denoiser == "mlp":
             self.net = FiLMResMLP(cfg.latent_dim, cfg.latent_dim, cond_dim, cfg.denoiser_width, cfg.denoiser_blocks)
@@ -128,6 +133,13 @@ class LatentDenoiser(nn.Module):
             self.net = FiLMResNet1D(cfg.latent_dim, cfg.latent_dim, cond_dim, cfg.denoiser_channels, length=16)
         else:
             raise ConfigError(f"model.denoiser must be 'mlp' or 'resnet1d', got '{cfg.denoiser}'")
+
+    def standardise(self, z: torch.Tensor) -> torch.Tensor:
+        """VAE latents (B, L) -> the diffusion's unit-variance space."""
+        return (z - self.latent_mean) / self.latent_std
+
+    def destandardise(self, x: torch.Tensor) -> torch.Tensor:
+        return x * self.latent_std + self.latent_mean
 
     def forward(self, z: torch.Tensor, t: torch.Tensor, shape: torch.Tensor,
                 task: torch.Tensor | None = None, drop_shape: torch.Tensor | None = None) -> torch.Tensor:
@@ -192,8 +204,9 @@ def make_scheduler(name: str, cfg: GraspLDMConfig):
 def diffusion_loss(denoiser: LatentDenoiser, z0: torch.Tensor, shape: torch.Tensor,
                    generator: torch.Generator | None = None, task: torch.Tensor | None = None,
                    drop_shape: torch.Tensor | None = None) -> torch.Tensor:
-    """The DDPM epsilon-prediction L2 loss on latents z0 (B, L) (forward process as
-    diffusers' ``add_noise``: z_t = sqrt(ab_t) z0 + sqrt(1 - ab_t) eps)."""
+    """The DDPM epsilon-prediction L2 loss on VAE latents z0 (B, L), standardised first
+    (forward process as diffusers' ``add_noise``: z_t = sqrt(ab_t) z0 + sqrt(1 - ab_t) eps)."""
+    z0 = denoiser.standardise(z0)
     ab = alphas_cumprod(denoiser.cfg).float().to(z0.device)
     t = torch.randint(0, denoiser.cfg.timesteps, (len(z0),), generator=generator).to(z0.device)
     noise = torch.randn(z0.shape, generator=generator).to(z0.device)
@@ -228,7 +241,7 @@ def ddim_sample(denoiser: LatentDenoiser, shape: torch.Tensor, steps: int = 100,
         eps = guided_eps(denoiser, z, torch.full((len(shape),), t, device=z.device), shape, task, w)
         x0 = (z - (1 - a_t).sqrt() * eps) / a_t.sqrt()
         z = a_prev.sqrt() * x0 + (1 - a_prev).sqrt() * eps
-    return z
+    return denoiser.destandardise(z)
 
 
 @torch.no_grad()
@@ -248,4 +261,4 @@ def sample_latents(denoiser: LatentDenoiser, shape: torch.Tensor, sampler: str =
         eps = guided_eps(denoiser, z, t.expand(len(shape)), shape, task, w)
         kwargs = {"generator": generator} if sampler in ("ddpm", "ddim") else {}
         z = sched.step(eps, t, z, **kwargs).prev_sample
-    return z
+    return denoiser.destandardise(z)

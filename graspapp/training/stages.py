@@ -83,6 +83,7 @@ class TrainConfig:
     width_weight: float = 1.0
     cache_clouds: int = 16
     ddm_latents: str = "sample"     # the diffusion stages learn z = mu + sigma * eps ("sample", the paper) or mu ("mean")
+    standardise_latents: bool = True  # diffusion on latents scaled to unit variance per dimension (False: raw)
     classifier_crop: int = 96
     synthetic_negatives: float = 0.25
     generated_grasps: int = 0       # classifier: grasps per view from this run's own GraspLDM, physics-labelled (0: off)
@@ -360,6 +361,10 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         den = LatentDenoiser(mcfg, num_tasks=NUM_TASKS if stage == "task" else 0)
         den.shape_mean.copy_(cache["shape"].mean(0))
         den.shape_std.copy_(cache["shape"].std(0).clamp_min(1e-6))
+        if cfg.standardise_latents:  # the statistics of the latents it trains on (samples: mu + sigma eps)
+            mu, var = cache["mu"].flatten(0, -2), cache["logvar"].flatten(0, -2).exp()
+            den.latent_mean.copy_(mu.mean(0))
+            den.latent_std.copy_((mu.var(0) + (var.mean(0) if cfg.ddm_latents == "sample" else 0)).sqrt().clamp_min(1e-6))
         task_dropout, shape_dropout = (cfg.task_dropout, 0.0) if stage == "task" else (None, cfg.shape_dropout)
         return fit(DDMObjective(den, cfg.ddm_latents),
                    lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, task_dropout, shape_dropout),
