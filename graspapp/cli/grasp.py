@@ -8,7 +8,6 @@ pose in the robot base frame (JSON). Writes the ranked grasps as NPZ (see
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import cv2
@@ -16,7 +15,8 @@ import numpy as np
 
 from graspapp.cli.common import add_config_args, config_toml, pipeline_config
 from graspapp.errors import InputError
-from graspapp.geometry.se3 import check_pose, invert
+from graspapp.geometry.se3 import invert
+from graspapp.hardware.cameras import read_depth, read_mask, read_pose, read_rgb
 from graspapp.types import CameraIntrinsics, Observation
 
 
@@ -37,43 +37,6 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def read_depth(path: Path) -> np.ndarray:
-    """Metric depth (H, W) float32 from a file; uint16 images are millimetres."""
-    if not path.exists():
-        raise InputError(f"depth file '{path}' does not exist")
-    if path.suffix.lower() == ".npy":
-        raw = np.load(path, allow_pickle=False)
-    else:
-        raw = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if raw is None:
-            raise InputError(f"cannot read depth image '{path}' (expected a 16-bit PNG or float TIFF/EXR)")
-    if raw.ndim != 2:
-        raise InputError(f"depth must be single-channel, got shape {raw.shape}")
-    if raw.dtype == np.uint16:
-        return raw.astype(np.float32) / 1000.0
-    if raw.dtype == np.uint8:
-        raise InputError(f"'{path}' is 8-bit: it cannot hold metric depth; save uint16 millimetres or float metres")
-    return raw.astype(np.float32)
-
-
-def read_mask(path: Path) -> np.ndarray:
-    if not path.exists():
-        raise InputError(f"mask file '{path}' does not exist")
-    raw = np.load(path, allow_pickle=False) if path.suffix.lower() == ".npy" else cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if raw is None:
-        raise InputError(f"cannot read mask image '{path}'")
-    return (raw.reshape(raw.shape[0], raw.shape[1], -1) != 0).any(axis=2)
-
-
-def read_pose(path: Path) -> np.ndarray:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise InputError(f"cannot read camera pose JSON '{path}': {e}") from None
-    T = np.asarray(data.get("T_world_cam", data) if isinstance(data, dict) else data, dtype=float)
-    return check_pose(T, f"camera pose in '{path}'")
-
-
 def run(args) -> int:
     from graspapp.pipeline import Pipeline
     from graspapp.viz import draw_grasps, save_rgb
@@ -82,12 +45,7 @@ def run(args) -> int:
     depth, mask = read_depth(args.depth), read_mask(args.mask)
     K = CameraIntrinsics.load(args.intrinsics)
     T_world_cam = read_pose(args.camera_pose) if args.camera_pose else np.eye(4)
-    rgb = None
-    if args.rgb:
-        bgr = cv2.imread(str(args.rgb), cv2.IMREAD_COLOR)
-        if bgr is None:
-            raise InputError(f"cannot read colour image '{args.rgb}'")
-        rgb = bgr[..., ::-1]
+    rgb = read_rgb(args.rgb) if args.rgb else None
     obs = Observation(depth, mask, K, T_world_cam, rgb)
     pipe = Pipeline(cfg)
     proposal = pipe.propose(obs, seed=args.seed, robot_frame=args.camera_pose is not None)

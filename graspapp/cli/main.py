@@ -11,13 +11,14 @@ from graspapp.errors import GraspAppError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from graspapp.cli import bench, data, evaluate, grasp, info, train, trial
+    from graspapp.cli import bench, data, evaluate, grasp, info, pick, train, trial
 
     parser = argparse.ArgumentParser(prog="graspapp", description="GraspLDM grasp synthesis carried to a robot.")
     parser.add_argument("--version", action="version", version=f"graspapp {__version__}")
     sub = parser.add_subparsers(dest="verb", required=True)
     trial.add_parser(sub)
     grasp.add_parser(sub)
+    pick.add_parser(sub)
     info.add_parser(sub)
     bench.add_parser(sub)
     data.add_parser(sub)

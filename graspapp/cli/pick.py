@@ -1,0 +1,118 @@
+"""``graspapp pick``: the pick pipeline on a real arm (or a simulator speaking its protocol).
+
+    graspapp pick --robot fr3 --hardware franky --host ROBOT_IP --camera folder:CAPTURES
+                  [--dry-run] [--speed 0.1] [--yes] [--trials K] [--object NAME] [--out DIR]
+                  [--mask FILE] [--no-realtime]
+
+Connects (a state read first: nothing moves without it), moves to the observation pose,
+captures, masks (the capture's own mask, ``--mask``, or the tabletop segmenter), perceives,
+generates, ranks and plans; writes the preview (``<object>_s<seed>_view.png`` with the chosen
+grasp, ``_plan.png`` the joint path), asks for confirmation unless ``--yes``, then executes
+pre-grasp, approach, close with force, lift, place, and reports one outcome per attempt in
+``trials.jsonl`` / ``summary.json`` like ``graspapp trial``. ``--dry-run`` plans and previews
+but sends no motion command. ``--speed`` caps velocities and accelerations (default 10 % of
+the limits); the safety layer refuses anything faster before it moves.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline_config
+from graspapp.errors import InputError
+from graspapp.hardware.safety import REAL_HARDWARE_SPEED
+
+HARDWARE = ("franky",)  # the UR10e's ur_rtde adapter is not written yet
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("pick", help="pick with a real arm (FR3 on franky) or a protocol simulator")
+    p.add_argument("--robot", help="fr3 (default: config)")
+    p.add_argument("--hardware", choices=HARDWARE, default="franky", help="the arm's driver")
+    p.add_argument("--host", required=True, help="the robot's address (FCI IP for the FR3)")
+    p.add_argument("--camera", required=True, metavar="folder:DIR",
+                   help="folder:DIR, captures in a folder (depth.png, intrinsics.json, ...)")
+    p.add_argument("--mask", type=Path, help="an object mask image for the capture (default: the tabletop segmenter)")
+    p.add_argument("--dry-run", action="store_true", help="plan and preview only: no motion command is sent")
+    p.add_argument("--speed", type=float, default=REAL_HARDWARE_SPEED,
+                   help=f"velocity and acceleration cap, a fraction of the limits (default {REAL_HARDWARE_SPEED})")
+    p.add_argument("--yes", action="store_true", help="execute without asking for confirmation")
+    p.add_argument("--no-realtime", action="store_true",
+                   help="ignore libfranka's real-time kernel check (simulators only; a real arm needs PREEMPT_RT)")
+    p.add_argument("--generator", help="grasp generator backend (default: config, graspldm)")
+    p.add_argument("--ranker", help="grasp ranker (default: config, classifier)")
+    p.add_argument("--object", default="object", help="a name for the object, for the report")
+    p.add_argument("--trials", type=int, default=1, help="attempts")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=None, help="output folder (default: out/pick-<time>)")
+    add_config_args(p)
+    p.set_defaults(func=run)
+
+
+def make_camera(spec: str, pose_source):
+    from graspapp.hardware.cameras import FolderCamera
+
+    kind, _, arg = spec.partition(":")
+    if kind == "folder" and arg:
+        return FolderCamera(Path(arg), pose_source)
+    raise InputError(f"--camera '{spec}': use folder:DIR")
+
+
+def run(args) -> int:
+    from graspapp.execution.cell import pick_attempt
+    from graspapp.execution.runlog import RunLog
+    from graspapp.cli.trial import result_config
+    from graspapp.hardware.cameras import read_mask
+    from graspapp.hardware.franka import FrankaHardware
+    from graspapp.hardware.safety import SafetyLimits
+    from graspapp.pipeline import Pipeline
+    from graspapp.robots import workcell_boxes
+
+    if not 0 < args.speed <= 1:
+        raise InputError(f"--speed must be in (0, 1] (a fraction of the limits), got {args.speed}")
+    if args.trials < 1:
+        raise InputError(f"--trials must be >= 1, got {args.trials}")
+    cfg = pipeline_config(args, robot=args.robot, **{"planner.speed": args.speed, "generator.name": args.generator,
+                                                     "ranking.name": args.ranker})
+    pipe = Pipeline(cfg)
+    robot = pipe.robot
+    if robot.name != "fr3":
+        raise InputError(f"--hardware franky drives an FR3; --robot is {robot.name}")
+    boxes = workcell_boxes(robot.workcell)
+    pipe.add_workcell_boxes(boxes)
+    safety = SafetyLimits.for_robot(robot, pipe.kin, boxes=boxes, speed=args.speed)
+    out = args.out or Path("out") / time.strftime("pick-%Y%m%d-%H%M%S")
+    log = RunLog(out, result_config(cfg) | {"hardware": args.hardware, "dry_run": args.dry_run}, config_toml(cfg))
+    hw = FrankaHardware(args.host, safety, None, realtime=not args.no_realtime, joint_names=robot.arm_joints,
+                        max_width=robot.gripper.max_width)
+
+    def confirm(plan) -> bool:
+        if args.yes:
+            return True
+        print(f"plan ready: grasp rank {plan.grasp_index}, width {plan.width * 1000:.0f} mm; preview in {out}/",
+              file=sys.stderr)
+        return input("execute this pick? [y/N] ").strip().lower() in ("y", "yes")
+
+    def mask_source(frame, camera):
+        return read_mask(args.mask) if args.mask else getattr(camera, "mask", None)
+
+    progress = Progress(args.trials, "pick")
+    records = []
+    with hw:
+        hw.camera = make_camera(args.camera, lambda: pipe.kin.fk(hw.arm.read_joints(), robot.camera_frame))
+        for k in range(args.trials):
+            seed = args.seed + k
+            r = pick_attempt(pipe, hw, seed=seed, object_name=args.object, out_dir=out, dry_run=args.dry_run,
+                             confirm=confirm, mask_source=mask_source)
+            log.append(r)
+            records.append(r)
+            progress.step(f"{args.object} attempt {seed}: "
+                          f"{'planned (dry run)' if args.dry_run and not r['failure_reason'] else 'success' if r['success'] else r['failure_reason']}")
+            if r["failure_reason"] in ("reflex", "protective stop"):
+                hw.arm.recover()
+    summary = log.write_summary(records)
+    print(f"{summary['successes']}/{summary['trials']} successful; failures: {summary['failures_by_reason'] or 'none'}; "
+          f"report in {out}/")
+    return 0

@@ -1,0 +1,149 @@
+"""One pick attempt in a real cell (or a protocol simulator standing in for one): the same
+stages and record as a simulated trial, on any ``RobotHardware``.
+
+connect (a state read first) -> observe (plan and move to the observation pose) ->
+capture -> mask (the capture's own, a file, or the tabletop segmenter) -> perceive ->
+generate -> rank -> plan -> preview (view PNG with the chosen grasp, joint-path PNG) ->
+confirm -> execute (open, pre-grasp, approach, close with force, lift, transfer, release)
+-> outcome. ``dry_run`` stops after the preview: no motion command is sent, the observation
+is captured where the arm is.
+
+A real cell has no bin sensor: the attempt succeeds when the object is still held when the
+gripper opens above the bin.
+
+Example::
+
+    record = pick_attempt(pipe, hw, seed=0, out_dir=Path("out/pick"), confirm=lambda plan: True)
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from graspapp.execution.pick import execute_pick, motion_stage
+from graspapp.geometry.se3 import invert
+from graspapp.hardware.base import RobotHardware
+from graspapp.motion.collision import Mode
+from graspapp.perception.segment import tabletop_mask
+from graspapp.pipeline import Pipeline
+from graspapp.types import Observation, StageResult
+from graspapp.viz import draw_grasps, save_rgb
+
+HARDWARE_REASONS = ("protective stop", "reflex", "connection lost", "declined by operator")
+
+
+def _stage_dict(s: StageResult) -> dict:
+    return {"name": s.name, "status": s.status, "seconds": round(s.seconds, 4), **({"detail": s.detail} if s.detail else {})}
+
+
+def support_centre(pipe: Pipeline) -> np.ndarray:
+    wc = pipe.robot.workcell
+    return np.array([*wc.support_xy, wc.support_size[2]])
+
+
+def place_position(pipe: Pipeline) -> np.ndarray:
+    wc = pipe.robot.workcell
+    return np.array([*wc.bin_xy, wc.bin_size[2] + 0.18])
+
+
+def pick_attempt(pipe: Pipeline, hw: RobotHardware, *, seed: int, object_name: str = "object",
+                 out_dir: Path | None = None, dry_run: bool = False, confirm: Callable[[object], bool] = lambda p: True,
+                 mask_source: Callable[[np.ndarray, object], np.ndarray] | None = None) -> dict:
+    """One attempt; returns the trials.jsonl record (one outcome, ``failure_reason``)."""
+    robot = pipe.robot
+    rng = np.random.default_rng(seed)
+    stages: list[StageResult] = []
+    record = {"seed": seed, "object": object_name, "robot": robot.name, "generator": pipe.cfg.generator.name,
+              "ranker": pipe.cfg.ranking.name, "hardware": type(hw).__name__, "dry_run": dry_run, "success": False,
+              "failure_reason": None, "chosen_grasp": None}
+    tag = f"{object_name}_s{seed}"
+    reason = _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mask_source, tag)
+    record.update(failure_reason=reason, success=reason is None and not dry_run,
+                  stages=[_stage_dict(s) for s in stages])
+    return record
+
+
+def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mask_source, tag) -> str | None:
+    robot = pipe.robot
+    t = time.perf_counter()
+    target = support_centre(pipe) + np.array([0.0, 0.0, 0.04])
+    if not dry_run:
+        q_obs = pipe.observation_configuration(target, robot.home, rng)
+        traj = None if q_obs is None else pipe.planner.move(hw.arm.read_joints(), q_obs, Mode.TRANSIT, seed)
+        if traj is None:
+            stages.append(StageResult("observe", "no collision-free plan", time.perf_counter() - t,
+                                      {"error": "no reachable observation pose"}))
+            return "no collision-free plan"
+        moved = motion_stage(hw, "observe", traj)
+        if not moved.ok:
+            stages.append(moved)
+            return moved.status
+    frame = hw.camera.capture()
+    mask = mask_source(frame, hw.camera) if mask_source else None
+    if mask is None:
+        mask = tabletop_mask(frame.depth, frame.intrinsics.K, frame.T_world_cam, support_centre(pipe))
+    obs = Observation(frame.depth, mask, frame.intrinsics, frame.T_world_cam, frame.rgb)
+    stages.append(StageResult("observe", "ok", time.perf_counter() - t, {"mask_pixels": int(mask.sum())}))
+    t_obs = time.perf_counter()
+    proposal = pipe.propose(obs, seed=seed)
+    stages.extend(proposal.stages)
+    if proposal.failed:
+        if out_dir is not None:
+            save_rgb(out_dir / f"{tag}_view.png", obs.rgb)
+        return proposal.failed
+    t = time.perf_counter()
+    outcome = pipe.plan(hw.arm.read_joints(), proposal, place_position(pipe), float(robot.workcell.support_size[2]),
+                        seed=seed)
+    plan = outcome.plan
+    stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,
+                              {"tried": outcome.tried, "failures": outcome.failures}))
+    record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
+    if out_dir is not None:
+        save_rgb(out_dir / f"{tag}_view.png", draw_grasps(obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam),
+                                                          proposal.ranked, pipe.gripper,
+                                                          chosen=plan.grasp_index if plan else None))
+    if plan is None:
+        return outcome.reason
+    record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(proposal.ranked.scores[plan.grasp_index]), 4),
+                              "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
+                              "frame": "world", "convention": "acronym"}
+    if out_dir is not None:
+        plot_plan(plan, robot.arm_joints, out_dir / f"{tag}_plan.png")
+    if dry_run:
+        return None
+    if not confirm(plan):
+        stages.append(StageResult("confirm", "declined by operator", 0.0))
+        return "declined by operator"
+    record["first_motion_s"] = round(time.perf_counter() - t_obs, 4)  # capture -> first motion command
+    exec_stages = execute_pick(hw, plan, pipe.gripper.grasp_force, retime=pipe.planner.retime_from)
+    stages.extend(exec_stages)
+    return next((s.status for s in exec_stages if not s.ok), None)
+
+
+def plot_plan(plan, joint_names, path: Path) -> None:
+    """The planned joint path, segment by segment (pre-grasp, approach, lift, transfer)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(9, 4))
+    t0 = 0.0
+    for name in ("to_pregrasp", "approach", "lift", "transfer"):
+        traj = getattr(plan, name)
+        t = t0 + np.arange(len(traj.positions)) * traj.dt
+        for j in range(traj.positions.shape[1]):
+            ax.plot(t, traj.positions[:, j], color=f"C{j}", label=joint_names[j] if name == "to_pregrasp" else None)
+        ax.axvline(t0, color="0.7", lw=0.8)
+        ax.text(t0, ax.get_ylim()[1], name, fontsize=7, va="top")
+        t0 = t[-1]
+    ax.set_xlabel("s")
+    ax.set_ylabel("rad")
+    ax.legend(fontsize=7, ncol=4)
+    fig.tight_layout()
+    fig.savefig(path, dpi=80)
+    plt.close(fig)

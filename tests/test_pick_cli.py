@@ -1,0 +1,93 @@
+"""``graspapp pick`` end to end against franky-sim (the libfranka protocol on 127.0.0.1):
+a capture of the simulated cell in a folder camera, the tabletop segmenter for the mask,
+a dry run that sends no motion command, and an executed attempt. franky-sim has no
+objects, so an executed grasp closes on nothing: its honest outcome is "missed grasp"."""
+
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from hardware_sims import franky_sim
+
+pytest.importorskip("franky", reason="the franka extra is not installed: pip install -e '.[test]'")
+
+READ = ("import franky, json; r = franky.Robot('127.0.0.1', realtime_config=franky.RealtimeConfig.Ignore); "
+        "g = franky.Gripper('127.0.0.1'); print(json.dumps([list(r.current_joint_positions), g.width]))")
+
+
+def state():
+    """Joints and gripper width, read by a client of its own (libfranka allows one at a time)."""
+    r = subprocess.run([sys.executable, "-c", READ], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr
+    q, w = json.loads(r.stdout.strip().splitlines()[-1])
+    return np.array(q), w
+
+
+@pytest.fixture(scope="module")
+def capture(tmp_path_factory):
+    """depth, rgb, intrinsics and pose of the FR3's camera on a box in the PyBullet cell."""
+    from graspapp.config import from_dict
+    from graspapp.hardware.pybullet_sim import PyBulletHardware
+    from graspapp.hardware.safety import SafetyLimits
+    from graspapp.pipeline import Pipeline, PipelineConfig
+    from graspapp.sim.objects import resolve_object
+    from graspapp.sim.scene import Workcell
+
+    d = tmp_path_factory.mktemp("capture")
+    pipe = Pipeline(from_dict(PipelineConfig, {"robot": "fr3", "generator": {"name": "antipodal"}}))
+    cell = Workcell(pipe.robot)
+    try:
+        rng = np.random.default_rng(0)
+        cell.place_object(resolve_object("box_small"), rng)
+        hw = PyBulletHardware(cell, SafetyLimits.for_robot(pipe.robot, pipe.kin))
+        hw.arm.reset(pipe.observation_configuration(cell.support_center + [0, 0, 0.04], pipe.robot.home, rng))
+        f = hw.camera.capture()
+    finally:
+        cell.close()
+    cv2.imwrite(str(d / "depth.png"), np.round(f.depth * 1000).astype(np.uint16))
+    cv2.imwrite(str(d / "rgb.png"), f.rgb[..., ::-1])
+    (d / "intrinsics.json").write_text(json.dumps(f.intrinsics.to_dict()))
+    (d / "pose.json").write_text(json.dumps({"T_world_cam": f.T_world_cam.tolist()}))
+    return d
+
+
+def pick(*args):
+    return subprocess.run([sys.executable, "-m", "graspapp.cli.main", "pick", "--host", "127.0.0.1", "--no-realtime",
+                           "--generator", "antipodal", "--ranker", "analytic", "--speed", "0.3", *map(str, args)],
+                          capture_output=True, text=True, timeout=600)
+
+
+def test_dry_run_plans_and_sends_nothing(capture, tmp_path):
+    with franky_sim():
+        q0, w0 = state()
+        r = pick("--camera", f"folder:{capture}", "--dry-run", "--out", tmp_path)
+        assert r.returncode == 0, r.stderr[-3000:]
+        q1, w1 = state()
+    assert np.abs(q1 - q0).max() < 1e-4 and abs(w1 - w0) < 1e-4      # no motion reached the robot
+    rec = json.loads((tmp_path / "trials.jsonl").read_text())
+    assert rec["dry_run"] and rec["failure_reason"] is None and rec["chosen_grasp"] is not None
+    assert [s["name"] for s in rec["stages"]] == ["observe", "perceive", "generate", "rank", "plan"]
+    assert (tmp_path / "object_s0_view.png").exists() and (tmp_path / "object_s0_plan.png").exists()
+
+
+def test_an_executed_attempt_reports_one_outcome(capture, tmp_path):
+    with franky_sim():
+        q0, _ = state()
+        r = pick("--camera", f"folder:{capture}", "--yes", "--out", tmp_path)
+        assert r.returncode == 0, r.stderr[-3000:]
+        q1, _ = state()
+    rec = json.loads((tmp_path / "trials.jsonl").read_text())
+    names = [s["name"] for s in rec["stages"]]
+    assert names[:8] == ["observe", "perceive", "generate", "rank", "plan", "open", "pregrasp", "approach"], names
+    assert rec["failure_reason"] == "missed grasp" and rec["first_motion_s"] < 5.0
+    assert np.abs(q1 - q0).max() > 0.1                                  # it did move
+    assert json.loads((tmp_path / "summary.json").read_text())["failures_by_reason"] == {"missed grasp": 1}
+
+
+def test_the_speed_cap_is_checked(capture, tmp_path):
+    r = pick("--camera", f"folder:{capture}", "--speed", "1.5", "--out", tmp_path)
+    assert r.returncode == 2 and "--speed must be in (0, 1]" in r.stderr
