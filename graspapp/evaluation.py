@@ -1,8 +1,12 @@
 """Measure grasp generators the way the paper does: physics success on held-out objects,
 SE(3) EMD to the dataset's grasps, task precision, and the classifier's ranking gain.
 
-Objects are the test split of a data engine dataset (``splits.json``); the paper's filter
-drops objects whose dataset grasps fail more than 75 % (the count is reported). Clouds are
+Objects are the test split of a data engine dataset (``splits.json``). Success is reported
+over all of them, and beside it over the objects the paper's filter keeps (dataset grasps
+failing at most 75 %): the paper dropped objects whose positives failed in its own
+simulator, a simulator mismatch that labels made by this project's test do not have, so the
+filter only hides the hardest objects. EMD and task precision keep the filter (they need
+the dataset's successes), with the count reported. Clouds are
 in the object frame: ``full`` = the mesh surface (1024 points) under a random rotation
 (the "augmented clouds"), ``single`` = a rendered view from a random camera 0.3-1.0 m away
 with sensor noise. Generated grasps are mapped back to the mesh frame and tested with the
@@ -50,18 +54,19 @@ class EvalSettings:
     guidance: float | None = None  # task eval: classifier-free guidance scale (None: the generator's default)
 
 
+def passes_filter(h5: Path) -> bool:
+    """The paper's object filter: at least 25 % of the dataset's grasps succeed."""
+    return float(read_acronym(h5).success.mean()) >= MIN_DATASET_SUCCESS
+
+
 def test_objects(data: Path, limit: int | None, seed: int, split: str = "test",
-                 splits: Path | None = None) -> tuple[list[Path], int]:
-    """Held-out h5 files passing the paper's filter (and how many were filtered out)."""
+                 splits: Path | None = None, filtered: bool = True) -> tuple[list[Path], int]:
+    """Held-out h5 files (passing the paper's filter unless ``filtered`` is False) and how
+    many the filter dropped."""
     from graspapp.training.datasets import split_files
     files = split_files(data, split, splits)
-    kept, dropped = [], 0
-    for f in files:
-        rec = read_acronym(f)
-        if rec.success.mean() < MIN_DATASET_SUCCESS:
-            dropped += 1
-        else:
-            kept.append(f)
+    kept = [f for f in files if not filtered or passes_filter(f)]
+    dropped = len(files) - len(kept)
     if limit is not None and limit < len(kept):
         rng = np.random.default_rng(seed)
         kept = [kept[i] for i in sorted(rng.choice(len(kept), limit, replace=False))]
@@ -168,11 +173,23 @@ def _object_success(args) -> dict:
     return row
 
 
+def _success_stats(rows: list[dict], spec: str) -> dict:
+    s = np.array([r["generators"][spec]["success"] for r in rows])
+    g = {"median": float(np.median(s)), "q25": float(np.percentile(s, 25)), "q75": float(np.percentile(s, 75)),
+         "mean": float(s.mean()), "objects": len(rows),
+         "generate_s_median": float(np.median([r["generators"][spec]["generate_s"] for r in rows]))}
+    for key in ("top1", "top10"):
+        vals = [r["generators"][spec][key] for r in rows if r["generators"][spec][key] is not None]
+        g[key] = float(np.mean(vals)) if vals else None
+    return g
+
+
 def success_eval(data: Path, specs: list[str], settings: EvalSettings = EvalSettings(), objects: int | None = None,
                  workers: int = 2, progress=None) -> dict:
-    files, dropped = test_objects(data, objects, settings.seed, settings.split, Path(settings.splits) if settings.splits else None)
+    files, _ = test_objects(data, objects, settings.seed, settings.split,
+                            Path(settings.splits) if settings.splits else None, filtered=False)
     if not files:
-        raise InputError(f"no test objects in '{data}' pass the filter (dataset success >= {MIN_DATASET_SUCCESS})")
+        raise InputError(f"no test objects in '{data}'; check its splits.json")
     for spec in specs:  # fail early, in this process, on a bad spec or missing weights
         _generator(spec, settings.weights)
     jobs = [(str(f), specs, settings) for f in files]
@@ -186,16 +203,14 @@ def success_eval(data: Path, specs: list[str], settings: EvalSettings = EvalSett
         for job in jobs:
             rows.append(_object_success(job))
             progress and progress(len(rows), len(jobs), rows[-1])
-    summary = {"settings": settings.__dict__, "data": str(data), "objects": len(rows), "filtered_out": dropped,
-               "generators": {}, "per_object": rows}
+    for r, f in zip(rows, files):
+        r["passes_filter"] = passes_filter(f)
+    kept = [r for r in rows if r["passes_filter"]]
+    summary = {"settings": settings.__dict__, "data": str(data), "objects": len(rows),
+               "filtered_out": len(rows) - len(kept), "generators": {}, "generators_filtered": {}, "per_object": rows}
     for spec in specs:
-        s = np.array([r["generators"][spec]["success"] for r in rows])
-        g = {"median": float(np.median(s)), "q25": float(np.percentile(s, 25)), "q75": float(np.percentile(s, 75)),
-             "mean": float(s.mean()), "generate_s_median": float(np.median([r["generators"][spec]["generate_s"] for r in rows]))}
-        for key in ("top1", "top10"):
-            vals = [r["generators"][spec][key] for r in rows if r["generators"][spec][key] is not None]
-            g[key] = float(np.mean(vals)) if vals else None
-        summary["generators"][spec] = g
+        summary["generators"][spec] = _success_stats(rows, spec)
+        summary["generators_filtered"][spec] = _success_stats(kept, spec) if kept else None
     return summary
 
 

@@ -238,18 +238,38 @@ def test_synthetic_negatives_move_only_successes():
 
 
 def test_eval_commands_write_summaries(dataset, run, tmp_path):
-    from graspapp.evaluation import EvalSettings, emd_eval, se3_emd, success_eval, task_eval
-    st = EvalSettings(view="full", clouds=1, grasps=6, weights=str(run), split="train")
+    from graspapp.evaluation import EvalSettings, emd_eval, passes_filter, success_eval, task_eval
+    from graspapp.training.datasets import split_files
+
+    st = EvalSettings(view="full", clouds=2, grasps=6, weights=str(run), split="train")
     s = success_eval(dataset, ["graspldm:ddim", "antipodal"], st, workers=1)
-    assert s["objects"] + s["filtered_out"] >= 1
-    for g in s["generators"].values():
-        assert 0 <= g["median"] <= 1 and (g["top1"] is None or 0 <= g["top1"] <= 1)
-    e = emd_eval(dataset, ["graspvae"], st, resamples=1)
-    assert e["generators"]["graspvae"] is None or e["generators"]["graspvae"]["median"] >= 0
+    files = split_files(dataset, "train")
+    assert s["objects"] == len(files)                           # every object is reported ...
+    assert s["filtered_out"] == sum(not passes_filter(f) for f in files)   # ... the filter's count beside it
+    assert all(len(r["generators"]["antipodal"]["per_cloud"]) == 2 for r in s["per_object"])
+    # the analytic baseline on full clouds of cubes and cylinders: most of its grasps hold
+    assert s["generators"]["antipodal"]["median"] > 0.5, s["generators"]["antipodal"]
+    e = emd_eval(dataset, ["antipodal"], st, resamples=1)
+    assert 0 < e["generators"]["antipodal"]["median"] < 2.5   # cost per grasp: metres + (1 - cos), at most 2 for the angle
     t = task_eval(dataset, st)
-    assert 0 <= t["precision"] <= 1 and all(0 <= v <= 1 for v in t["success_median"].values())
-    T = np.tile(np.eye(4), (5, 1, 1))
-    assert se3_emd(T, T) == 0.0
+    assert 0 <= t["precision"] <= 1 and set(t["per_task"]) == {"top", "body", "bottom"}
+
+
+def test_se3_emd_is_the_assignment_cost():
+    from scipy.spatial.transform import Rotation
+
+    from graspapp.evaluation import se3_emd
+    rng = np.random.default_rng(0)
+    T = np.tile(np.eye(4), (6, 1, 1))
+    T[:, :3, :3] = Rotation.random(6, random_state=0).as_matrix()
+    T[:, :3, 3] = rng.uniform(-0.5, 0.5, (6, 3))
+    assert se3_emd(T, T[rng.permutation(6)]) == pytest.approx(0.0, abs=1e-12)    # order does not matter
+    moved = T.copy()
+    moved[:, :3, 3] += [0.01, 0, 0]
+    assert se3_emd(T, moved) == pytest.approx(0.01, abs=1e-9)                   # 1 cm each
+    turned = T.copy()
+    turned[:, :3, :3] = T[:, :3, :3] @ Rotation.from_euler("z", 60, degrees=True).as_matrix()
+    assert se3_emd(T, turned) == pytest.approx(0.5, abs=1e-9)                   # 1 - cos 60 deg
 
 
 def test_ddp_trains_on_two_cpu_processes(dataset, tmp_path):

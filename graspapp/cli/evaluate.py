@@ -69,14 +69,19 @@ def run(args) -> int:
     if args.eval == "success":
         summary = success_eval(args.data, specs, st, args.objects, args.workers, progress)
         box_plot(summary, out / "success_boxplot.png")
-        print(f"{summary['objects']} objects ({summary['filtered_out']} filtered out: dataset success < 25 %), "
-              f"{st.clouds} {st.view} clouds x {st.grasps} grasps")
-        print(f"{'generator':22s} {'median':>7s} {'IQR':>13s} {'mean':>6s} {'top-1':>6s} {'top-10':>7s} {'gen ms':>7s}")
-        for spec, g in summary["generators"].items():
-            t1 = f"{g['top1']:.3f}" if g["top1"] is not None else "-"
-            t10 = f"{g['top10']:.3f}" if g["top10"] is not None else "-"
-            print(f"{spec:22s} {g['median']:7.3f} {g['q25']:6.3f}-{g['q75']:.3f} {g['mean']:6.3f} {t1:>6s} {t10:>7s} "
-                  f"{g['generate_s_median'] * 1000:7.1f}")
+        n, dropped = summary["objects"], summary["filtered_out"]
+        print(f"{st.clouds} {st.view} clouds x {st.grasps} grasps; all {n} objects, and the {n - dropped} the paper's "
+              f"filter keeps (dataset success >= 25 %)")
+        print(f"{'generator':22s} {'objects':>8s} {'median':>7s} {'IQR':>13s} {'mean':>6s} {'top-1':>6s} {'top-10':>7s} "
+              f"{'gen ms':>7s}")
+        for table, label in (("generators", "all"), ("generators_filtered", "filtered")):
+            for spec, g in summary[table].items():
+                if g is None:
+                    continue
+                t1 = f"{g['top1']:.3f}" if g["top1"] is not None else "-"
+                t10 = f"{g['top10']:.3f}" if g["top10"] is not None else "-"
+                print(f"{spec:22s} {label:>8s} {g['median']:7.3f} {g['q25']:6.3f}-{g['q75']:.3f} {g['mean']:6.3f} "
+                      f"{t1:>6s} {t10:>7s} {g['generate_s_median'] * 1000:7.1f}")
     elif args.eval == "emd":
         summary = emd_eval(args.data, specs, st, args.objects, args.resamples, progress)
         print(f"SE(3) EMD to dataset successes, {summary['objects']} objects, {args.resamples} resamples (lower is better)")
