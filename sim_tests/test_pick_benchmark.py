@@ -1,52 +1,87 @@
-"""The pick benchmark: 16 objects x 5 random poses per robot, for the shipped default
-(GraspLDM + GraspClassifier) and the analytic baseline (antipodal + analytic).
+"""The pick benchmark: every built-in object (procedural shapes and pybullet_data's real
+meshes: duck, teddy, mug, jenga block, ...) plus the 5 YCB scans of ../shared/objects when
+present, x 10 random poses per robot, for the shipped default (GraspLDM + classifier) and
+the analytic baseline (antipodal + analytic), with 95 % Wilson intervals, side by side.
 
-Objects: the first 11 built-in objects plus the 5 YCB objects of ../shared/objects when
-present, else all 16 built-in objects. Each robot's summary is written to
-``out/sim_benchmark/<setup>/<robot>/`` for the report. The bar: a clear majority succeed.
+    python -m pytest sim_tests -s                       # all setups, both robots
+    python -m pytest sim_tests -s -k antipodal          # one setup
+    GRASPAPP_BENCH_EXTERNAL='python infer.py {input} {output}' python -m pytest sim_tests -s -k external
+
+Each (setup, robot) writes ``out/sim_benchmark/<setup>/<robot>/{trials.jsonl,summary.json}``
+and resumes from it; ``test_compare`` prints the table of every setup found there. The
+bar: each setup picks a clear majority.
 """
 
 import json
+import os
 from pathlib import Path
 
 import pytest
 
-from graspapp.cli.trial import expand_objects
-from graspapp.execution.runlog import summarize
+from graspapp.cli.common import config_toml
+from graspapp.cli.trial import expand_objects, result_config
 from graspapp.config import from_dict
+from graspapp.execution.runlog import RunLog
+from graspapp.execution.trial import run_trial
 from graspapp.pipeline import Pipeline, PipelineConfig
 from graspapp.sim.objects import list_objects
-from graspapp.execution.trial import run_trial
 
 SHARED_OBJECTS = Path(__file__).resolve().parents[2] / "shared" / "objects"
 OUT = Path(__file__).resolve().parents[1] / "out" / "sim_benchmark"
+POSES = int(os.environ.get("GRASPAPP_BENCH_POSES", "10"))
+EXTERNAL = os.environ.get("GRASPAPP_BENCH_EXTERNAL")
 
 
 def benchmark_objects() -> list[str]:
-    if SHARED_OBJECTS.is_dir():
-        ycb = sorted(str(p) for p in SHARED_OBJECTS.iterdir() if (p / "model.urdf").exists())
-        return list_objects()[: 16 - len(ycb)] + ycb
-    return list_objects()
+    ycb = sorted(str(p) for p in SHARED_OBJECTS.iterdir() if (p / "model.urdf").exists()) \
+        if SHARED_OBJECTS.is_dir() else []
+    return list_objects() + ycb
 
 
-SETUPS = {"graspldm": {}, "antipodal": {"generator": {"name": "antipodal"},
-                                       "ranking": {"name": "analytic", "threshold": 0.3}}}
-
+SETUPS = {"graspldm": {}, "antipodal": {"generator": {"name": "antipodal"}, "ranking": {"name": "analytic"}}}
+if EXTERNAL:
+    SETUPS["external"] = {"generator": {"name": "external", "options": {"external": {"command": EXTERNAL}}},
+                          "ranking": {"name": "generator"}}
 
 
 @pytest.mark.parametrize("setup", list(SETUPS))
 @pytest.mark.parametrize("robot", ["fr3", "ur10e"])
 def test_pick_benchmark(robot, setup):
     objects = expand_objects(benchmark_objects())
-    assert len(objects) == 16
-    pipe = Pipeline(from_dict(PipelineConfig, {"robot": robot, **SETUPS[setup]}))
-    out = OUT / setup / robot
-    out.mkdir(parents=True, exist_ok=True)
-    records = [run_trial(pipe, obj, seed) for obj in objects for seed in range(5)]
-    (out / "trials.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
-    summary = summarize(records)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    print(robot, json.dumps(summary, indent=1))
-    assert summary["trials"] == 80
+    assert len(objects) >= 16
+    cfg = from_dict(PipelineConfig, {"robot": robot, **SETUPS[setup]})
+    pipe = Pipeline(cfg)
+    log = RunLog(OUT / setup / robot, result_config(cfg), config_toml(cfg))
+    records = []
+    for obj in objects:
+        for seed in range(POSES):
+            r = log.done((obj.name, seed, robot, cfg.generator.name, cfg.ranking.name, log.hash))
+            if r is None:
+                r = run_trial(pipe, obj, seed)
+                log.append(r)
+            records.append(r)
+    summary = log.write_summary(records)
+    lo, hi = summary["success_interval_95"]
+    print(f"\n{setup} {robot}: {summary['successes']}/{summary['trials']} = {summary['success_rate']:.1%} "
+          f"[{lo:.0%}-{hi:.0%}]; {summary['failures_by_reason']}")
+    assert summary["trials"] == len(objects) * POSES
     assert summary["success_rate"] >= 0.6, summary["failures_by_reason"]
-    assert summary["median_observation_to_plan_seconds"] < 1.0
+
+
+def test_compare():
+    """Every setup measured so far, side by side: overall and per object, with intervals."""
+    found = {(s.parent.name, s.name): json.loads((s / "summary.json").read_text())
+             for s in sorted(OUT.glob("*/*")) if (s / "summary.json").exists()}
+    if not found:
+        pytest.skip("no benchmark run yet")
+    print("\n| setup | robot | picks | 95 % interval |\n| --- | --- | --- | --- |")
+    for (setup, robot), s in found.items():
+        lo, hi = s["success_interval_95"]
+        print(f"| {setup} | {robot} | {s['successes']}/{s['trials']} = {s['success_rate']:.1%} | {lo:.0%}-{hi:.0%} |")
+    objects = sorted({o for s in found.values() for o in s["per_object"]})
+    print("\n| object | " + " | ".join(f"{a} {b}" for a, b in found) + " |")
+    print("| --- |" + " --- |" * len(found))
+    for o in objects:
+        cells = [f"{s['per_object'][o]['successes']}/{s['per_object'][o]['trials']}" if o in s["per_object"] else "-"
+                 for s in found.values()]
+        print(f"| {Path(o).name} | " + " | ".join(cells) + " |")

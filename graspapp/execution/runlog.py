@@ -24,6 +24,8 @@ import statistics
 from collections import Counter
 from pathlib import Path
 
+import numpy as np
+
 from graspapp.errors import ConfigError
 
 
@@ -108,6 +110,17 @@ def _atomic_write(path: Path, text: str) -> None:
     tmp.replace(path)
 
 
+def wilson(k: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """95 % Wilson score interval of k successes in n trials."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    d = 1 + z * z / n
+    c = (p + z * z / (2 * n)) / d
+    h = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / d
+    return round(float(max(0.0, c - h)), 4), round(float(min(1.0, c + h)), 4)
+
+
 def summarize(records: list[dict]) -> dict:
     n = len(records)
     ok = sum(r["success"] for r in records)
@@ -122,9 +135,12 @@ def summarize(records: list[dict]) -> dict:
            and r["failure_reason"] not in ("no IK", "no collision-free plan")]
     return {
         "trials": n, "successes": ok, "success_rate": round(ok / n, 4) if n else 0.0,
+        "success_interval_95": wilson(ok, n),
         "failures_by_reason": dict(Counter(r["failure_reason"] for r in records if not r["success"])),
         "median_stage_seconds": {k: round(statistics.median(v), 4) for k, v in stage_times.items()},
         "median_observation_to_plan_seconds": round(statistics.median(t2p), 4) if t2p else None,
         "per_object_success_rate": {k: round(sum(v) / len(v), 3) for k, v in per_object.items()},
+        "per_object": {k: {"successes": int(sum(v)), "trials": len(v), "interval_95": wilson(int(sum(v)), len(v))}
+                       for k, v in per_object.items()},
         "robots": sorted({r["robot"] for r in records}), "generators": sorted({r["generator"] for r in records}),
     }
