@@ -35,7 +35,7 @@ from scipy.optimize import linear_sum_assignment
 from scipy.spatial.transform import Rotation
 
 from graspapp.data.acronym import read_acronym
-from graspapp.errors import InputError
+from graspapp.errors import GraspAppError, InputError
 from graspapp.types import PointCloud
 
 MIN_DATASET_SUCCESS = 0.25  # the paper's filter: drop objects whose dataset grasps fail > 75 %
@@ -311,3 +311,93 @@ def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, pr
     return {"settings": settings.__dict__, "objects": len(rows), "filtered_out": dropped, "per_task": per_task,
             "precision": float(np.mean(list(per_task.values()))), "success_median": success,
             "guidance": gens[TASKS[0]].guidance, "per_object": rows}
+
+
+def dataset_object(h5: Path):
+    """The ObjectSpec of a dataset object for the simulated cell: its convex parts (or a
+    V-HACD of its mesh) for physics, its mass, friction and centre of mass."""
+    from graspapp.sim.objects import ObjectSpec, convex_decomposition
+
+    rec = read_acronym(h5)
+    parts = rec.mesh_path.with_suffix(".parts.obj")
+    return rec, ObjectSpec(h5.stem, "dataset", "mesh", path=parts if parts.exists() else convex_decomposition(rec.mesh_path),
+                           visual_path=rec.mesh_path, scale=rec.scale, mass=float(rec.mass),
+                           friction=float(rec.friction), source=str(h5),
+                           com=tuple(float(c) for c in rec.load_mesh().center_mass * rec.scale))
+
+
+def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, poses: int = 3, grasps: int = 40,
+                    seed: int = 0, split: str = "test", progress=None) -> dict:
+    """Do grasps the floating-gripper test labels positive hold when the arm executes them?
+    Per object and pose: the object dropped on the support of the simulated cell, up to
+    ``grasps`` of its positive grasps (random order, moved into the world by the object's
+    settled pose and to the robot's gripper) given to the pick planner with the object's
+    true surface as the obstacle, the first plannable one executed like a trial (pre-grasp,
+    approach, close, lift, transfer, release). Reports the share of those picks that end in
+    the bin, the failure reasons, and per object."""
+    from graspapp.config import from_dict
+    from graspapp.execution.pick import execute_pick
+    from graspapp.geometry.gripper import change_gripper
+    from graspapp.hardware.pybullet_sim import PyBulletHardware
+    from graspapp.hardware.safety import SafetyLimits
+    from graspapp.pipeline import Pipeline, PipelineConfig
+    from graspapp.robots import load_gripper
+    from graspapp.sim.scene import Workcell
+    from graspapp.training.datasets import split_files
+    from graspapp.types import GraspSet
+
+    files = split_files(data, split)
+    if objects is not None and objects < len(files):
+        files = [files[i] for i in sorted(np.random.default_rng(seed).choice(len(files), objects, replace=False))]
+    pipe = Pipeline(from_dict(PipelineConfig, {"robot": robot, "generator": {"name": "antipodal"}}))
+    rows = []
+    for i, h5 in enumerate(files):
+        rec, spec = dataset_object(h5)
+        positives = rec.transforms[rec.success]
+        src = load_gripper(rec.gripper_type if rec.gripper_type != "panda" else "franka_hand")
+        row = {"object": h5.stem, "attempts": []}
+        for k in range(poses):
+            rng = np.random.default_rng([seed, i, k])
+            cell = Workcell(pipe.robot)
+            try:
+                try:
+                    T_world_obj = cell.place_object(spec, rng)
+                except GraspAppError:
+                    row["attempts"].append({"outcome": "object unstable on support"})
+                    continue
+                pipe.add_workcell_boxes(cell.boxes)
+                pick = rng.permutation(len(positives))[:grasps]
+                world = T_world_obj @ positives[pick]
+                world = change_gripper(world, src, pipe.gripper) if src.name != pipe.gripper.name else world
+                gs = GraspSet(world, np.full(len(world), pipe.gripper.max_width), np.ones(len(world)), "world",
+                              pipe.gripper.name)
+                surface = rec.load_mesh().sample(800, seed=int(rng.integers(2**31))) * rec.scale
+                surface = surface @ T_world_obj[:3, :3].T + T_world_obj[:3, 3]
+                hw = PyBulletHardware(cell, SafetyLimits.for_robot(pipe.robot, pipe.kin, boxes=cell.boxes))
+                with hw:
+                    hw.arm.reset(pipe.robot.home)
+                    hw.gripper.reset(pipe.gripper.max_width)
+                    out = pipe.planner.plan(hw.arm.read_joints(), gs, surface, cell.place_position, cell.support_top,
+                                            seed=seed)
+                    if out.plan is None:
+                        row["attempts"].append({"outcome": "unreachable", "tried": out.tried})
+                        continue
+                    stages = execute_pick(hw, out.plan, pipe.gripper.grasp_force, retime=pipe.planner.retime_from)
+                    failed = next((s.status for s in stages if not s.ok), None)
+                    if failed is None:
+                        cell.settle(max_seconds=2.0)
+                        failed = None if cell.object_in_bin() else "missed bin"
+                    row["attempts"].append({"outcome": failed or "success", "grasp": int(pick[out.plan.grasp_index])})
+            finally:
+                cell.close()
+        rows.append(row)
+        progress and progress(i + 1, len(files), row)
+    from collections import Counter
+
+    from graspapp.execution.runlog import wilson
+    executed = [a for r in rows for a in r["attempts"] if a["outcome"] not in ("unreachable", "object unstable on support")]
+    ok = sum(a["outcome"] == "success" for a in executed)
+    return {"data": str(data), "robot": robot, "objects": len(rows), "poses": poses,
+            "executed": len(executed), "successes": ok, "success_rate": ok / len(executed) if executed else None,
+            "interval_95": wilson(ok, len(executed)),
+            "outcomes": dict(Counter(a["outcome"] for r in rows for a in r["attempts"])), "per_object": rows}

@@ -3,6 +3,7 @@
     graspapp eval success --data DIR [--generators graspldm:ddim,graspvae,antipodal] [--view single]
     graspapp eval emd --data DIR [--generators ...]
     graspapp eval task --data DIR
+    graspapp eval labels-vs-picks --data DIR [--robot fr3] [--objects 8] [--poses 3]
 
 Each writes ``--out DIR/summary.json`` (per-object figures, medians, settings) besides its
 printed table (and, for success, a box plot PNG).
@@ -49,6 +50,36 @@ def add_parser(sub) -> None:
         if name == "emd":
             q.add_argument("--resamples", type=int, default=5)
         q.set_defaults(func=run)
+    q = esub.add_parser("labels-vs-picks", help="do positively labelled grasps hold when the arm executes them?")
+    q.add_argument("--data", type=Path, default=Path("~/.cache/graspapp/datasets/default-v3").expanduser())
+    q.add_argument("--robot", default="fr3", help="fr3 or ur10e")
+    q.add_argument("--objects", type=int, default=8, help="test objects (seeded draw)")
+    q.add_argument("--poses", type=int, default=3, help="resting poses per object")
+    q.add_argument("--grasps", type=int, default=40, help="positive grasps offered to the planner per pose")
+    q.add_argument("--split", default="test")
+    q.add_argument("--seed", type=int, default=0)
+    q.add_argument("--out", type=Path, default=None, help="folder for summary.json")
+    q.set_defaults(func=run_labels_vs_picks)
+
+
+def run_labels_vs_picks(args) -> int:
+    from graspapp.evaluation import labels_vs_picks
+
+    out = args.out or Path("out") / time.strftime("eval-labels-vs-picks-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+
+    def progress(k, n, row):
+        outcomes = ", ".join(a["outcome"] for a in row["attempts"])
+        print(f"[labels-vs-picks {k}/{n}] {row['object']}: {outcomes}", file=sys.stderr, flush=True)
+
+    s = labels_vs_picks(args.data, args.robot, args.objects, args.poses, args.grasps, args.seed, args.split, progress)
+    lo, hi = s["interval_95"]
+    rate = f"{s['success_rate']:.1%}" if s["success_rate"] is not None else "-"
+    print(f"{args.robot}: {s['successes']}/{s['executed']} executed positive grasps picked = {rate} [{lo:.0%}-{hi:.0%}]"
+          f"; outcomes {s['outcomes']}")
+    (out / "summary.json").write_text(json.dumps(s, indent=1, default=str))
+    print(f"summary: {out / 'summary.json'}")
+    return 0
 
 
 def run(args) -> int:

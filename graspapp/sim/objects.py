@@ -51,6 +51,7 @@ class ObjectSpec:
     friction: float = DEFAULT_FRICTION
     source: str = "procedural"
     color: tuple[float, float, float, float] = (0.85, 0.45, 0.2, 1.0)
+    com: tuple[float, float, float] | None = None  # m, centre of mass in the mesh frame (None: the mesh origin)
 
 
 def _pbd(rel: str) -> Path:
@@ -189,7 +190,8 @@ def spawn_object(client: int, spec: ObjectSpec, T_world_obj: np.ndarray) -> int:
         body = pb.loadURDF(str(spec.path), pos, quat, physicsClientId=client)
     else:
         col, vis = _shapes(client, spec)
-        body = pb.createMultiBody(spec.mass, col, vis, pos, quat, physicsClientId=client)
+        body = pb.createMultiBody(spec.mass, col, vis, pos, quat, physicsClientId=client,
+                                  baseInertialFramePosition=list(spec.com or (0.0, 0.0, 0.0)))
     pb.changeDynamics(body, -1, lateralFriction=spec.friction, rollingFriction=2e-3, spinningFriction=2e-3,
                       physicsClientId=client)
     return body

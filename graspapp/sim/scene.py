@@ -106,8 +106,12 @@ class Workcell:
         return False
 
     def object_pose(self) -> np.ndarray:
+        """T_world_obj of the object's mesh frame (PyBullet reports the centre-of-mass frame)."""
         pos, quat = pb.getBasePositionAndOrientation(self.object_body, **self.kw)
-        return pose_from_pos_quat(pos, quat)
+        T = pose_from_pos_quat(pos, quat)
+        if self.object_spec is not None and self.object_spec.com is not None:
+            T = T @ make_pose(t=-np.asarray(self.object_spec.com, float))
+        return T
 
     def _touches(self, name: str) -> bool:
         return bool(pb.getContactPoints(self.object_body, self.static_bodies[name], **self.kw))
