@@ -97,3 +97,45 @@ def franka_sim(tmp: Path, *args: str):
         yield proc
     finally:
         stop(proc)
+
+
+def record_synthetic_d435(path: Path, depth_m, rgb, fx: float, fy: float, cx: float, cy: float, frames: int = 5):
+    """A RealSense recording (.db3) of a synthetic D435 (``rs.software_device``): depth
+    (H, W) metres and rgb (H, W, 3) uint8, repeated ``frames`` times, depth units 1 mm."""
+    import numpy as np
+    import pyrealsense2 as rs
+
+    H, W = depth_m.shape
+    sd = rs.software_device()
+    ds, cs = sd.add_sensor("Depth"), sd.add_sensor("Color")
+
+    def stream(kind, fmt, bpp, uid):
+        i = rs.intrinsics()
+        i.width, i.height, i.fx, i.fy, i.ppx, i.ppy = W, H, fx, fy, cx, cy
+        i.model, i.coeffs = rs.distortion.none, [0.0] * 5
+        s = rs.video_stream()
+        s.type, s.index, s.uid, s.width, s.height, s.fps, s.bpp, s.fmt, s.intrinsics = kind, 0, uid, W, H, 30, bpp, fmt, i
+        return s
+
+    dp = ds.add_video_stream(stream(rs.stream.depth, rs.format.z16, 2, 0))
+    cp = cs.add_video_stream(stream(rs.stream.color, rs.format.rgb8, 3, 1))
+    ds.add_read_only_option(rs.option.depth_units, 0.001)
+    e = rs.extrinsics()
+    e.rotation, e.translation = [1, 0, 0, 0, 1, 0, 0, 0, 1], [0, 0, 0]
+    dp.register_extrinsics_to(cp, e)
+    sd.create_matcher(rs.matchers.default)
+    recorder = rs.recorder(str(path), sd)
+    q = rs.frame_queue(100)
+    ds.open(dp), cs.open(cp), ds.start(q), cs.start(q)
+    z = np.round(depth_m * 1000).astype(np.uint16)
+    for k in range(frames):
+        for sensor, prof, img, bpp in ((ds, dp, z, 2), (cs, cp, np.ascontiguousarray(rgb), 3)):
+            f = rs.software_video_frame()
+            f.pixels, f.bpp, f.stride = img.tobytes(), bpp, W * bpp
+            f.timestamp, f.domain, f.frame_number = k * 33.3, rs.timestamp_domain.hardware_clock, k
+            f.profile = prof.as_video_stream_profile()
+            sensor.on_video_frame(f)
+        time.sleep(0.03)
+    ds.stop(), cs.stop(), ds.close(), cs.close()
+    del recorder
+    return path

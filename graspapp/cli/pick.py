@@ -4,7 +4,8 @@
                   [--dry-run] [--speed 0.1] [--yes] [--trials K] [--object NAME] [--out DIR]
                   [--mask FILE] [--no-realtime]
 
-Connects (a state read first: nothing moves without it), moves to the observation pose,
+``--camera`` is ``folder:DIR``, ``realsense``, ``realsense:RECORDING.db3`` (offline) or
+``realsense:serial=SN``. Connects (a state read first: nothing moves without it), moves to the observation pose,
 captures, masks (the capture's own mask, ``--mask``, or the tabletop segmenter), perceives,
 generates, ranks and plans; writes the preview (``<object>_s<seed>_view.png`` with the chosen
 grasp, ``_plan.png`` the joint path), asks for confirmation unless ``--yes``, then executes
@@ -32,8 +33,9 @@ def add_parser(sub) -> None:
     p.add_argument("--robot", help="fr3 (default: config)")
     p.add_argument("--hardware", choices=HARDWARE, default="franky", help="the arm's driver")
     p.add_argument("--host", required=True, help="the robot's address (FCI IP for the FR3)")
-    p.add_argument("--camera", required=True, metavar="folder:DIR",
-                   help="folder:DIR, captures in a folder (depth.png, intrinsics.json, ...)")
+    p.add_argument("--camera", required=True, metavar="SPEC",
+                   help="folder:DIR (captures: depth.png, intrinsics.json, ...), realsense (live), "
+                        "realsense:RECORDING.db3 (played back), realsense:serial=SN")
     p.add_argument("--mask", type=Path, help="an object mask image for the capture (default: the tabletop segmenter)")
     p.add_argument("--dry-run", action="store_true", help="plan and preview only: no motion command is sent")
     p.add_argument("--speed", type=float, default=REAL_HARDWARE_SPEED,
@@ -52,12 +54,18 @@ def add_parser(sub) -> None:
 
 
 def make_camera(spec: str, pose_source):
+    """folder:DIR, realsense (live), realsense:RECORDING.db3 (played back) or realsense:serial=SN."""
     from graspapp.hardware.cameras import FolderCamera
+    from graspapp.hardware.realsense import RealSenseCamera
 
     kind, _, arg = spec.partition(":")
     if kind == "folder" and arg:
         return FolderCamera(Path(arg), pose_source)
-    raise InputError(f"--camera '{spec}': use folder:DIR")
+    if kind == "realsense":
+        if arg.startswith("serial="):
+            return RealSenseCamera(pose_source, serial=arg.removeprefix("serial="))
+        return RealSenseCamera(pose_source, recording=Path(arg) if arg else None)
+    raise InputError(f"--camera '{spec}': use folder:DIR, realsense, realsense:RECORDING.db3 or realsense:serial=SN")
 
 
 def run(args) -> int:
