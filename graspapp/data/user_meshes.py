@@ -161,11 +161,17 @@ def robust_volume(mesh: trimesh.Trimesh) -> float:
 
 
 def object_name(path: Path) -> str:
-    """``user_<hash>``: a hash of the file's bytes and, for a URDF, of the files beside it."""
+    """``user_<hash>``: a hash of the file's bytes and, for a URDF, of the mesh files it names."""
     h = hashlib.sha256(path.read_bytes())
     if path.suffix.lower() == ".urdf":
-        for f in sorted(p for p in path.parent.rglob("*") if p.is_file() and p != path):
-            h.update(f.name.encode() + f.read_bytes())
+        try:
+            meshes = {m.get("filename", "") for m in ET.parse(path).getroot().iter("mesh")}
+        except ET.ParseError as e:
+            raise InputError(f"URDF '{path}' is not valid XML: {e}") from None
+        for name in sorted(meshes):
+            f = (path.parent / name.removeprefix("package://").removeprefix("file://")).resolve()
+            if f.is_file():
+                h.update(name.encode() + f.read_bytes())
     return f"user_{h.hexdigest()[:12]}"
 
 
