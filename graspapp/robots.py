@@ -123,6 +123,23 @@ def workcell_boxes(workcell: WorkcellSpec) -> list[Box]:
 
 
 @dataclass(frozen=True)
+class HandEyeSpec:
+    """The calibrated camera mount (``graspapp calibrate hand-eye``): the camera's optical
+    frame in ``frame`` (a URDF link of the arm), with the calibration's residuals."""
+
+    frame: str
+    T: tuple[tuple[float, ...], ...]
+    views: int = 0
+    board_spread_mm_rms: float = 0.0
+    board_spread_mm_max: float = 0.0
+    board_spread_deg_max: float = 0.0
+
+    @property
+    def T_frame_cam(self) -> np.ndarray:
+        return np.asarray(self.T, dtype=float)
+
+
+@dataclass(frozen=True)
 class _RobotFile:
     name: str
     urdf: str
@@ -146,6 +163,7 @@ class _RobotFile:
     workcell: WorkcellSpec
     planning_lower: tuple[float, ...] | None = None
     planning_upper: tuple[float, ...] | None = None
+    hand_eye: HandEyeSpec | None = None
 
 
 @dataclass(frozen=True)
@@ -174,6 +192,7 @@ class RobotSpec:
     workcell: WorkcellSpec
     planning_lower: np.ndarray | None
     planning_upper: np.ndarray | None
+    hand_eye: HandEyeSpec | None = None
 
     @property
     def dof(self) -> int:
@@ -229,7 +248,7 @@ def load_robot(name: str) -> RobotSpec:
         camera_frame=f.camera_frame, arm_joints=f.arm_joints, finger_joints=f.finger_joints,
         velocity_scale=f.velocity_scale, acceleration_scale=f.acceleration_scale,
         jerk_scale=f.jerk_scale, max_reach=f.max_reach, camera=f.camera,
-        observation=f.observation, workcell=f.workcell, **arrays)
+        observation=f.observation, workcell=f.workcell, hand_eye=f.hand_eye, **arrays)
 
 
 @functools.lru_cache(maxsize=None)

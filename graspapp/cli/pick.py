@@ -68,6 +68,15 @@ def make_camera(spec: str, pose_source):
     raise InputError(f"--camera '{spec}': use folder:DIR, realsense, realsense:RECORDING.db3 or realsense:serial=SN")
 
 
+def camera_pose(pipe, q):
+    """T_world_cam at joints ``q``: the calibrated hand-eye transform when the robot file has
+    one (``graspapp calibrate hand-eye --write``), else the URDF's nominal camera mount."""
+    he = pipe.robot.hand_eye
+    if he is None:
+        return pipe.kin.fk(q, pipe.robot.camera_frame)
+    return pipe.kin.fk(q, he.frame) @ he.T_frame_cam
+
+
 def run(args) -> int:
     from graspapp.execution.cell import pick_attempt
     from graspapp.execution.runlog import RunLog
@@ -109,7 +118,7 @@ def run(args) -> int:
     progress = Progress(args.trials, "pick")
     records = []
     with hw:
-        hw.camera = make_camera(args.camera, lambda: pipe.kin.fk(hw.arm.read_joints(), robot.camera_frame))
+        hw.camera = make_camera(args.camera, lambda: camera_pose(pipe, hw.arm.read_joints()))
         for k in range(args.trials):
             seed = args.seed + k
             r = pick_attempt(pipe, hw, seed=seed, object_name=args.object, out_dir=out, dry_run=args.dry_run,
