@@ -139,8 +139,10 @@ def test_safety_is_checked_before_any_motion():
 
 
 def test_a_missed_grasp_is_not_a_slip():
-    stages = execute_pick(fake(closes_on=0.0), plan(), grasp_force=40.0)
-    assert stages[-1].name == "close" and stages[-1].status == "missed grasp"
+    hw = fake(closes_on=0.0)
+    stages = execute_pick(hw, plan(), grasp_force=40.0)
+    assert [(s.name, s.status) for s in stages[-2:]] == [("close", "missed grasp"), ("retreat", "ok")]
+    assert hw.gripper.width == hw.gripper.max_width and np.allclose(hw.arm.q, [1, 0.5])  # open, backed out
 
 
 class PushingGripper(FakeGripper):

@@ -48,10 +48,13 @@ def capture(tmp_path_factory):
         f = hw.camera.capture()
     finally:
         cell.close()
-    cv2.imwrite(str(d / "depth.png"), np.round(f.depth * 1000).astype(np.uint16))
-    cv2.imwrite(str(d / "rgb.png"), f.rgb[..., ::-1])
-    (d / "intrinsics.json").write_text(json.dumps(f.intrinsics.to_dict()))
-    (d / "pose.json").write_text(json.dumps({"T_world_cam": f.T_world_cam.tolist()}))
+    for k in (1, 2):   # two captures, taken in turn by the folder camera
+        c = d / f"{k:04d}"
+        c.mkdir()
+        cv2.imwrite(str(c / "depth.png"), np.round(f.depth * 1000).astype(np.uint16))
+        cv2.imwrite(str(c / "rgb.png"), f.rgb[..., ::-1])
+        (c / "intrinsics.json").write_text(json.dumps(f.intrinsics.to_dict()))
+        (c / "pose.json").write_text(json.dumps({"T_world_cam": f.T_world_cam.tolist()}))
     return d
 
 
@@ -74,18 +77,22 @@ def test_dry_run_plans_and_sends_nothing(capture, tmp_path):
     assert (tmp_path / "object_s0_view.png").exists() and (tmp_path / "object_s0_plan.png").exists()
 
 
-def test_an_executed_attempt_reports_one_outcome(capture, tmp_path):
+def test_executed_attempts_report_one_outcome_each(capture, tmp_path):
+    """Two attempts: each closes on nothing (no objects in franky-sim), backs out, and the
+    next plans again from there."""
     with franky_sim():
         q0, _ = state()
-        r = pick("--camera", f"folder:{capture}", "--yes", "--out", tmp_path)
+        r = pick("--camera", f"folder:{capture}", "--yes", "--trials", "2", "--out", tmp_path)
         assert r.returncode == 0, r.stderr[-3000:]
         q1, _ = state()
-    rec = json.loads((tmp_path / "trials.jsonl").read_text())
-    names = [s["name"] for s in rec["stages"]]
-    assert names[:8] == ["observe", "perceive", "generate", "rank", "plan", "open", "pregrasp", "approach"], names
-    assert rec["failure_reason"] == "missed grasp" and rec["first_motion_s"] < 5.0
+    recs = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
+    for rec in recs:
+        names = [s["name"] for s in rec["stages"]]
+        assert names == ["observe", "perceive", "generate", "rank", "plan", "open", "pregrasp", "approach", "close",
+                         "retreat"], names
+        assert rec["failure_reason"] == "missed grasp" and rec["first_motion_s"] < 5.0
     assert np.abs(q1 - q0).max() > 0.1                                  # it did move
-    assert json.loads((tmp_path / "summary.json").read_text())["failures_by_reason"] == {"missed grasp": 1}
+    assert json.loads((tmp_path / "summary.json").read_text())["failures_by_reason"] == {"missed grasp": 2}
 
 
 def test_the_speed_cap_is_checked(capture, tmp_path):

@@ -7,6 +7,11 @@ median under 1 s on a 2-core CPU) and writes ``--out DIR/summary.json``.
 ``graspapp bench data`` times the data engine: labelled grasps per second on one object per
 family (goal: 150 on this 2-core machine), and each object's seconds.
 
+``graspapp bench pick RUN_DIR`` tabulates a ``graspapp pick`` run (on a real arm or a
+protocol simulator): capture -> first motion command (goal: under 1 s), the whole pick
+cycle, and how closely each motion's executed joints tracked the plan (max and RMS path
+deviation).
+
 ``graspapp bench sampling`` is the paper's Table 1 on this CPU: seconds to sample 100 and
 1000 grasps per sampler (median of ``--repeats`` runs, cloud encoding and decoding included,
 one torch thread), with ``--success SUMMARY`` adding the success column from a
@@ -47,6 +52,9 @@ def add_parser(sub) -> None:
     s.add_argument("--success", type=Path, default=None, help="an eval success summary.json for the success column")
     s.add_argument("--out", type=Path, default=None, help="folder for summary.json")
     s.set_defaults(func=run_sampling)
+    k = bsub.add_parser("pick", help="latency, cycle time and tracking of a graspapp pick run")
+    k.add_argument("run", type=Path, help="a graspapp pick --out folder")
+    k.set_defaults(func=run_pick)
     d = bsub.add_parser("data", help="grasp labelling throughput of the data engine, per object family")
     d.add_argument("--families", default="box,cylinder,mug,capsule,bowl,composite,handle,bottle",
                    help="comma list of object families (one object each)")
@@ -135,6 +143,36 @@ def run_sampling(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"weights": args.weights, "threads": args.threads,
                                                   "repeats": args.repeats, "samplers": rows}, indent=2))
+    return 0
+
+
+def run_pick(args) -> int:
+    from graspapp.errors import InputError
+
+    log = args.run / "trials.jsonl"
+    if not log.exists():
+        raise InputError(f"'{args.run}' has no trials.jsonl; run graspapp pick --out {args.run} first")
+    records = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+    executed = [r for r in records if "first_motion_s" in r]
+    if not executed:
+        raise InputError(f"'{args.run}' has no executed attempt (dry runs only?)")
+    first = np.array([r["first_motion_s"] for r in executed])
+    cycle = np.array([sum(s["seconds"] for s in r["stages"]) for r in executed])
+    rows = {}
+    for r in executed:
+        for s in r["stages"]:
+            tr = s.get("detail", {}).get("tracking")
+            if tr:
+                rows.setdefault(s["name"], []).append(tr)
+    print(f"{len(executed)} executed attempts of {len(records)} ({args.run})")
+    print(f"capture -> first motion command: median {np.median(first):.3f} s, max {first.max():.3f} s (goal 1 s)")
+    print(f"pick cycle (every stage, observe to release): median {np.median(cycle):.2f} s")
+    print(f"{'motion':12s} {'n':>3s} {'max dev mrad':>13s} {'RMS dev mrad':>13s} {'executed / planned s':>21s}")
+    for name, trs in rows.items():
+        mx = max(t["max_rad"] for t in trs) * 1000
+        rms = np.sqrt(np.mean([t["rms_rad"] ** 2 for t in trs])) * 1000
+        ratio = np.median([t["seconds"] / max(t["planned_seconds"], 1e-9) for t in trs])
+        print(f"{name:12s} {len(trs):3d} {mx:13.1f} {rms:13.1f} {ratio:21.2f}")
     return 0
 
 

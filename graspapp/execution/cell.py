@@ -70,6 +70,7 @@ def pick_attempt(pipe: Pipeline, hw: RobotHardware, *, seed: int, object_name: s
 def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mask_source, tag) -> str | None:
     robot = pipe.robot
     t = time.perf_counter()
+    pipe.world.clear_object()  # the last attempt's object is gone or moved
     target = support_centre(pipe) + np.array([0.0, 0.0, 0.04])
     if not dry_run:
         q_obs = pipe.observation_configuration(target, robot.home, rng)

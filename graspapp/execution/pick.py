@@ -8,7 +8,9 @@ during transfer", and on real arms "protective stop", "reflex" or "connection lo
 Whether the object ended in the bin is for the caller to judge (a simulator knows; a real
 cell asks its own sensor).
 
-The closing fingers may push the arm off the planned start of the lift (a centimetre or two
+After a missed grasp the hand opens and backs out along the lift path ("retreat"), so the
+next attempt starts clear of the object. The closing fingers may push the arm off the
+planned start of the lift (a centimetre or two
 on a compliant arm): the lift is re-timed from the joints read after closing (``retime``),
 so that is no "safety stop".
 
@@ -45,8 +47,10 @@ def motion_stage(hw: RobotHardware, name: str, traj: JointTrajectory) -> StageRe
         res = hw.arm.execute(traj)
     except SafetyError as e:  # refused before moving
         return StageResult(name, "safety stop", time.perf_counter() - t, {"error": str(e)})
-    return StageResult(name, REASONS[res.status], time.perf_counter() - t,
-                       {"motion_seconds": round(res.duration, 3), "result": res.status, "detail": res.detail})
+    detail = {"motion_seconds": round(res.duration, 3), "result": res.status, "detail": res.detail}
+    if res.tracking:
+        detail["tracking"] = res.tracking
+    return StageResult(name, REASONS[res.status], time.perf_counter() - t, detail)
 
 
 def execute_pick(hw: RobotHardware, plan: PickPlan, grasp_force: float,
@@ -67,13 +71,17 @@ def execute_pick(hw: RobotHardware, plan: PickPlan, grasp_force: float,
     state = hw.gripper.grasp(width=0.0, force=grasp_force)
     stages.append(StageResult("close", "ok" if state.holding else "missed grasp", time.perf_counter() - t,
                               {"width": round(state.width, 4)}))
-    if done():
-        return stages
     lift = plan.lift
     q = hw.arm.read_joints()
     pushed = float(np.abs(q - lift.positions[0]).max())
     if retime is not None and pushed > 1e-4:
         lift = retime(q, lift)
+    if done():  # nothing in the hand: open and back out along the lift, clear of the object
+        t = time.perf_counter()
+        hw.gripper.move(hw.gripper.max_width)
+        back = motion_stage(hw, "retreat", lift)
+        stages.append(replace(back, seconds=time.perf_counter() - t))
+        return stages
     for name, traj, lost in (("lift", lift, "slipped during lift"),
                              ("transfer", plan.transfer, "dropped during transfer")):
         stages.append(motion_stage(hw, name, traj))

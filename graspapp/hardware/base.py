@@ -39,6 +39,7 @@ class MotionResult:
     status: str
     duration: float
     detail: str = ""
+    tracking: dict | None = None  # how closely the executed joints followed the plan, where the adapter measures it
 
     def __post_init__(self):
         if self.status not in MOTION_STATUSES:

@@ -111,8 +111,9 @@ class FrankaArm(Arm):
         self.last_tracking = tracking_error(traj, samples, duration)
         err = self._settle(traj.positions[-1])
         if err > SETTLE_TOLERANCE:
-            return MotionResult("tracking_error", duration, f"stopped {err:.3f} rad short of the goal")
-        return MotionResult("ok", duration)
+            return MotionResult("tracking_error", duration, f"stopped {err:.3f} rad short of the goal",
+                                self.last_tracking)
+        return MotionResult("ok", duration, tracking=self.last_tracking)
 
     def _settle(self, goal: np.ndarray, within: float = 0.003, timeout: float = 1.0) -> float:
         """Wait (up to ``timeout`` s) until the joints are ``within`` rad of ``goal`` after a

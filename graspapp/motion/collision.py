@@ -132,8 +132,16 @@ class CollisionWorld:
         self._add(_ATTACHED, convex_from_points(pts_joint), np.eye(4), joint=joint)
 
     def detach_object(self) -> None:
-        if _ATTACHED in self._obstacles:
-            self.geom.removeGeometryObject(_ATTACHED)
+        self._remove(_ATTACHED)
+
+    def clear_object(self) -> None:
+        """Forget the observed object (and a carried one): a new observation comes next."""
+        self._remove(_ATTACHED)
+        self._remove(_OBJECT)
+
+    def _remove(self, name: str) -> None:
+        if name in self._obstacles:
+            self.geom.removeGeometryObject(name)
             self._reindex()
             self._data = None
 
