@@ -1,0 +1,99 @@
+"""The collision modes and the pick planner's choices, on the FR3 model with its workcell:
+APPROACH lets the fingers (not the hand) into the object's hull, CARRY checks the attached
+object against the cell, the planner backs a grasp off the support, flips it about its
+approach axis when that is nearer, and walks the ranked list until one plans."""
+
+import numpy as np
+import pytest
+
+from graspapp.geometry.se3 import make_pose, rot_z
+from graspapp.motion.collision import Mode
+from graspapp.pipeline import Pipeline, PipelineConfig
+from graspapp.robots import workcell_boxes
+from graspapp.types import GraspSet
+
+
+@pytest.fixture(scope="module")
+def pipe():
+    p = Pipeline(PipelineConfig(generator=PipelineConfig().generator.__class__(name="antipodal")))
+    p.add_workcell_boxes(workcell_boxes(p.robot.workcell))
+    return p
+
+
+def cube(pipe, size=0.05):
+    c = np.r_[pipe.robot.workcell.support_xy, pipe.robot.workcell.support_size[2] + size / 2]
+    g = np.stack(np.meshgrid(*[np.linspace(-size / 2, size / 2, 16)] * 3), -1).reshape(-1, 3)
+    return c, c + g
+
+
+def top_grasp(pipe, centre, depth=0.0, yaw=0.0):
+    """From above, closing along world x (rotated by yaw), the grasp centre ``depth`` below
+    the cube's centre."""
+    R = np.diag([1.0, -1.0, -1.0]) @ rot_z(yaw)
+    return make_pose(R, centre - [0, 0, depth] + [0, 0, pipe.gripper.grasp_depth])
+
+
+def test_approach_lets_fingers_not_the_hand_into_the_object(pipe):
+    centre, pts = cube(pipe)
+    pts = centre + (pts - centre) * [1.8, 1.0, 1.0]   # 9 cm along the closing axis: the open fingers are in its hull
+    pipe.world.set_object(pts, pipe.robot.workcell.support_size[2])
+    T = top_grasp(pipe, centre)
+    assert pipe.world.tool_pose_valid(T, Mode.APPROACH) and not pipe.world.tool_pose_valid(T, Mode.TRANSIT)
+    tall = centre + (pts - centre) * [1.0, 1.0, 4.0] + [0, 0, 0.075]   # 20 cm tall
+    pipe.world.set_object(tall, pipe.robot.workcell.support_size[2])
+    assert not pipe.world.tool_pose_valid(T, Mode.APPROACH)          # now the hand itself is inside it
+    pipe.world.clear_object()
+
+
+def test_carry_checks_the_attached_object_against_the_cell(pipe):
+    centre, pts = cube(pipe)
+    plan = pipe.planner.plan(pipe.robot.home, GraspSet(top_grasp(pipe, centre)[None], np.array([0.05]), np.ones(1),
+                                                        "world", pipe.gripper.name),
+                             pts, np.r_[pipe.robot.workcell.bin_xy, 0.3], pipe.robot.workcell.support_size[2],
+                             seed=0).plan
+    assert plan is not None
+    q = plan.lift.positions[-1]
+    T_grasp = plan.T_world_grasp
+    pipe.world.attach_object(pts, T_grasp)
+    assert pipe.world.is_valid(q, Mode.CARRY)
+    # carried 2 cm lower, into the support it rests on: exempt (it starts in contact there)
+    pipe.world.attach_object(pts - [0, 0, 0.02], T_grasp)
+    assert pipe.world.is_valid(plan.lift.positions[0], Mode.CARRY)
+    # carried 10 cm lower: through the support into the table, which is checked
+    pipe.world.attach_object(pts - [0, 0, 0.10], T_grasp)
+    assert not pipe.world.is_valid(plan.lift.positions[0], Mode.CARRY)
+    pipe.world.detach_object()
+    assert pipe.world.is_valid(plan.lift.positions[0], Mode.CARRY)
+
+
+def test_a_grasp_into_the_support_is_backed_off(pipe):
+    centre, pts = cube(pipe)
+    pipe.world.set_object(pts, pipe.robot.workcell.support_size[2])
+    low = top_grasp(pipe, centre, depth=0.015)       # fingertips at the support top, within its margin
+    T = pipe.planner._feasible_grasp_pose(low, pts)
+    assert T is not None
+    back = np.linalg.norm(T[:3, 3] - low[:3, 3])
+    assert 0.005 <= back <= pipe.planner.cfg.max_backoff + 1e-9
+    assert np.allclose(T[:3, :3], low[:3, :3])       # along the approach axis only
+    assert pipe.planner._feasible_grasp_pose(top_grasp(pipe, centre, depth=0.2), pts) is None
+    pipe.world.clear_object()
+
+
+def test_the_nearer_flip_is_used_and_a_bad_grasp_is_skipped(pipe):
+    centre, pts = cube(pipe)
+    good = top_grasp(pipe, centre, yaw=np.pi / 2)
+    flipped = good @ make_pose(rot_z(np.pi))          # the same grasp, the other way round
+    unreachable = make_pose(np.eye(3), [2.5, 0.0, 0.3])
+    gs = GraspSet(np.stack([unreachable, flipped]), np.full(2, 0.05), np.array([0.9, 0.8]), "world",
+                  pipe.gripper.name)
+    out = pipe.planner.plan(pipe.robot.home, gs, pts, np.r_[pipe.robot.workcell.bin_xy, 0.3],
+                            pipe.robot.workcell.support_size[2], seed=0)
+    assert out.plan is not None and out.plan.grasp_index == 1 and out.tried == 2
+    assert sum(out.failures.values()) == 1
+    a = pipe.planner.plan(pipe.robot.home, GraspSet(good[None], np.array([0.05]), np.ones(1), "world",
+                                                     pipe.gripper.name), pts, np.r_[pipe.robot.workcell.bin_xy, 0.3],
+                          pipe.robot.workcell.support_size[2], seed=0).plan
+    # both forms of the grasp lead to the same gripper pose up to the symmetry: the planner
+    # picks the one nearer the start, whichever was given
+    Ra, Rb = a.T_world_grasp[:3, :3], out.plan.T_world_grasp[:3, :3]
+    assert np.allclose(Ra, Rb, atol=1e-6)
