@@ -126,10 +126,11 @@ class Pipeline:
             self.world.add_box(b.name, b.T_world_box, b.size, support=b.name == "support")
 
     # -- perception, generation, ranking ------------------------------------------------
-    def propose(self, obs: Observation, *, seed: int, robot_frame: bool = True) -> Proposal:
+    def propose(self, obs: Observation, *, seed: int, robot_frame: bool = True,
+                num_grasps: int | None = None) -> Proposal:
         """Perception, generation, ranking. ``robot_frame`` False: the observation's world
         frame is not the robot base (no camera pose known), so reach, table height and
-        the approach-from-below filters are skipped."""
+        the approach-from-below filters are skipped. ``num_grasps``: instead of the config's."""
         stages: list[StageResult] = []
         t = time.perf_counter()
         try:
@@ -140,7 +141,8 @@ class Pipeline:
         stages.append(StageResult("perceive", "ok", time.perf_counter() - t, {"points": len(perc.cloud_cam)}))
 
         t = time.perf_counter()
-        generated = self.generator.generate(perc.cloud_cam, self.cfg.generator.num_grasps, seed=seed, observation=obs)
+        generated = self.generator.generate(perc.cloud_cam, num_grasps or self.cfg.generator.num_grasps, seed=seed,
+                                            observation=obs)
         stages.append(StageResult("generate", "ok" if len(generated) else "no grasps", time.perf_counter() - t,
                                   {"grasps": len(generated)}))
         if not len(generated):

@@ -10,14 +10,14 @@ import graspapp
 ROOT = Path(graspapp.__file__).resolve().parent
 LAYERS = [
     {"errors"},
-    {"graspapp", "config", "registry", "geometry"},
+    {"graspapp", "config", "registry", "geometry", "client"},
     {"types"},
     {"robots"},
     {"models", "perception", "motion", "sim", "viz"},
     {"labeller", "generators", "ranking", "hardware"},
     {"data", "pipeline"},
     {"execution", "training"},
-    {"evaluation", "calibration"},
+    {"evaluation", "calibration", "server"},
     {"cli"},
 ]
 LAYER = {unit: k for k, units in enumerate(LAYERS) for unit in units}

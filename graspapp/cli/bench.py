@@ -12,6 +12,10 @@ protocol simulator): capture -> first motion command (goal: under 1 s), the whol
 cycle, and how closely each motion's executed joints tracked the plan (max and RMS path
 deviation).
 
+``graspapp bench serve`` times the warm grasp server end to end (a client request with a
+640 x 480 capture to its reply, 100 grasps, one torch thread; median and p95; goal 200 ms)
+beside the per-call time of ``graspapp grasp`` on the same capture, in one run.
+
 ``graspapp bench sampling`` is the paper's Table 1 on this CPU: seconds to sample 100 and
 1000 grasps per sampler (median of ``--repeats`` runs, cloud encoding and decoding included,
 one torch thread), with ``--success SUMMARY`` adding the success column from a
@@ -52,6 +56,12 @@ def add_parser(sub) -> None:
     s.add_argument("--success", type=Path, default=None, help="an eval success summary.json for the success column")
     s.add_argument("--out", type=Path, default=None, help="folder for summary.json")
     s.set_defaults(func=run_sampling)
+    v = bsub.add_parser("serve", help="warm server request latency against graspapp grasp's per-call time")
+    v.add_argument("--requests", type=int, default=50)
+    v.add_argument("--cli-calls", type=int, default=3)
+    v.add_argument("--object", default="box_small")
+    add_config_args(v)
+    v.set_defaults(func=run_serve)
     k = bsub.add_parser("pick", help="latency, cycle time and tracking of a graspapp pick run")
     k.add_argument("run", type=Path, help="a graspapp pick --out folder")
     k.set_defaults(func=run_pick)
@@ -143,6 +153,81 @@ def run_sampling(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"weights": args.weights, "threads": args.threads,
                                                   "repeats": args.repeats, "samplers": rows}, indent=2))
+    return 0
+
+
+def _capture(object_name: str, folder: Path):
+    """A 640 x 480 capture of ``object_name`` in the FR3 cell, written as graspapp grasp's files."""
+    import cv2
+
+    from graspapp.config import from_dict
+    from graspapp.hardware.pybullet_sim import PyBulletHardware
+    from graspapp.hardware.safety import SafetyLimits
+    from graspapp.pipeline import Pipeline, PipelineConfig
+    from graspapp.sim.objects import resolve_object
+    from graspapp.sim.scene import Workcell
+
+    pipe = Pipeline(from_dict(PipelineConfig, {"robot": "fr3", "generator": {"name": "antipodal"}}))
+    cell = Workcell(pipe.robot)
+    try:
+        rng = np.random.default_rng(0)
+        cell.place_object(resolve_object(object_name), rng)
+        hw = PyBulletHardware(cell, SafetyLimits.for_robot(pipe.robot, pipe.kin))
+        hw.arm.reset(pipe.observation_configuration(cell.support_center + [0, 0, 0.04], pipe.robot.home, rng))
+        f = hw.camera.capture()
+        mask = f.labels == cell.object_body
+    finally:
+        cell.close()
+    folder.mkdir(parents=True, exist_ok=True)
+    cv2.imwrite(str(folder / "depth.png"), np.round(f.depth * 1000).astype(np.uint16))
+    cv2.imwrite(str(folder / "mask.png"), mask.astype(np.uint8) * 255)
+    (folder / "K.json").write_text(json.dumps(f.intrinsics.to_dict()))
+    (folder / "pose.json").write_text(json.dumps({"T_world_cam": f.T_world_cam.tolist()}))
+    return f, mask
+
+
+def run_serve(args) -> int:
+    import socket
+    import subprocess
+    import sys
+    import tempfile
+
+    from graspapp.client import GraspClient
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        f, mask = _capture(args.object, tmp)
+        with socket.socket() as sk:
+            sk.bind(("127.0.0.1", 0))
+            port = sk.getsockname()[1]
+        extra = (["--config", str(args.config)] if args.config else []) + sum((["--set", o] for o in args.overrides), [])
+        server = subprocess.Popen([sys.executable, "-m", "graspapp.cli.main", "serve", "--bind", f"127.0.0.1:{port}",
+                                   *extra], stderr=subprocess.PIPE, text=True)
+        try:
+            line = server.stderr.readline()
+            print(line.strip())
+            lat = []
+            with GraspClient(f"tcp://127.0.0.1:{port}", timeout_ms=120_000) as c:
+                c.grasps(f.depth, mask, f.intrinsics.K, f.T_world_cam, num_grasps=100)  # warm-up
+                for k in range(args.requests):
+                    t0 = time.perf_counter()
+                    r = c.grasps(f.depth, mask, f.intrinsics.K, f.T_world_cam, num_grasps=100, seed=k)
+                    lat.append(time.perf_counter() - t0)
+        finally:
+            server.terminate()
+            server.wait(10)
+        cli = []
+        for k in range(args.cli_calls):
+            t0 = time.perf_counter()
+            subprocess.run([sys.executable, "-m", "graspapp.cli.main", "grasp", "--depth", tmp / "depth.png", "--mask",
+                            tmp / "mask.png", "--intrinsics", tmp / "K.json", "--camera-pose", tmp / "pose.json",
+                            "--out", tmp / "g.npz", "--seed", str(k), *extra], check=True, capture_output=True)
+            cli.append(time.perf_counter() - t0)
+    lat, cli = np.array(lat) * 1000, np.array(cli) * 1000
+    print(f"{'path':32s} {'n':>4s} {'median ms':>10s} {'p95 ms':>8s}")
+    print(f"{'graspapp serve (warm request)':32s} {len(lat):4d} {np.median(lat):10.1f} {np.percentile(lat, 95):8.1f}")
+    print(f"{'graspapp grasp (one CLI call)':32s} {len(cli):4d} {np.median(cli):10.1f} {np.percentile(cli, 95):8.1f}")
+    print(f"last reply: {r['count']} grasps; stages {r['seconds']} (goal: warm median <= 200 ms)")
     return 0
 
 
