@@ -6,6 +6,7 @@ the analytic baseline (antipodal + analytic), with 95 % Wilson intervals, side b
     python -m pytest sim_tests -s                       # all setups, both robots
     python -m pytest sim_tests -s -k antipodal          # one setup
     GRASPAPP_BENCH_EXTERNAL='python infer.py {input} {output}' python -m pytest sim_tests -s -k external
+    GRASPAPP_BENCH_WEIGHTS=RUN python -m pytest sim_tests -s -k graspldm   # a graspapp train run's weights
 
 Each (setup, robot) writes ``out/sim_benchmark/<setup>/<robot>/{trials.jsonl,summary.json}``
 and resumes from it; ``test_compare`` prints the table of every setup found there. The
@@ -30,6 +31,7 @@ SHARED_OBJECTS = Path(__file__).resolve().parents[2] / "shared" / "objects"
 OUT = Path(__file__).resolve().parents[1] / "out" / "sim_benchmark"
 POSES = int(os.environ.get("GRASPAPP_BENCH_POSES", "10"))
 EXTERNAL = os.environ.get("GRASPAPP_BENCH_EXTERNAL")
+WEIGHTS = os.environ.get("GRASPAPP_BENCH_WEIGHTS")
 
 
 def benchmark_objects() -> list[str]:
@@ -38,7 +40,10 @@ def benchmark_objects() -> list[str]:
     return list_objects() + ycb
 
 
-SETUPS = {"graspldm": {}, "antipodal": {"generator": {"name": "antipodal"}, "ranking": {"name": "analytic"}}}
+SETUPS = {"graspldm": {} if not WEIGHTS else {
+              "generator": {"options": {"graspldm": {"sampler": "ddim", "weights": WEIGHTS}}},
+              "ranking": {"options": {"classifier": {"weights": WEIGHTS}}}},
+          "antipodal": {"generator": {"name": "antipodal"}, "ranking": {"name": "analytic"}}}
 if EXTERNAL:
     SETUPS["external"] = {"generator": {"name": "external", "options": {"external": {"command": EXTERNAL}}},
                           "ranking": {"name": "generator"}}
