@@ -65,6 +65,15 @@ class DataPreset:
         unknown = set(self.families) - set(FAMILIES)
         if unknown:
             raise ConfigError(f"unknown object families {sorted(unknown)}; valid: {sorted(FAMILIES)}")
+        for key, lo, hi in (("objects_per_family", 0, 100_000), ("random_urdfs", 0, 1000),
+                            ("candidates_per_object", 1, 1_000_000)):
+            if not lo <= getattr(self, key) <= hi:
+                raise ConfigError(f"{key} must be {lo}-{hi}, got {getattr(self, key)}")
+        for key in ("colliding_fraction", "random_fraction", "test_fraction"):
+            if not 0.0 <= getattr(self, key) <= 1.0:
+                raise ConfigError(f"{key} must be in [0, 1], got {getattr(self, key)}")
+        if not self.density > 0 or not self.friction > 0:
+            raise ConfigError(f"density and friction must be positive, got {self.density} and {self.friction}")
 
 
 def object_plan(preset: DataPreset) -> list[tuple[int | str, str]]:
@@ -276,6 +285,7 @@ def generate(preset: DataPreset, out: Path, workers: int = 1,
     """Run (or resume) the whole job; returns the manifest. ``progress(done, total, rate)``
     is called as candidates are labelled. Objects are the unit of work: each worker labels
     whole objects, resuming any it finds half done."""
+    load_gripper(preset.gripper)  # an unknown gripper is refused before anything is written
     for path in find_meshes(preset.meshes):  # refuse a bad user mesh before any labelling
         load_user_object(path, preset.mesh_units, preset.mesh_repair, preset.density)
     out.mkdir(parents=True, exist_ok=True)

@@ -15,6 +15,7 @@ import json
 from functools import lru_cache
 from pathlib import Path
 
+from safetensors import SafetensorError
 from safetensors.torch import load_file
 from torch import nn
 
@@ -88,7 +89,7 @@ def load_part(run: Path, part: str, allow_unfinished: bool = False) -> tuple[nn.
             if key in model.state_dict() and key not in state:
                 state[key] = model.state_dict()[key]
         model.load_state_dict(state)
-    except (OSError, RuntimeError, ValueError) as e:  # missing, truncated, or another architecture
+    except (OSError, RuntimeError, ValueError, SafetensorError) as e:  # missing, corrupt, another architecture
         first = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
         raise InputError(f"cannot load '{run / (part + '.safetensors')}' with its card: {first}; "
                          "retrain the stage or restore both files") from None

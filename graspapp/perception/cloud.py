@@ -20,8 +20,12 @@ import cv2
 import numpy as np
 import open3d as o3d
 
-from graspapp.errors import InputError
+from graspapp.errors import ConfigError, InputError
 from graspapp.types import Observation, PointCloud
+
+
+MAX_MASK_SHARE = 0.9          # a mask over more of the image than this is not one object's
+MAX_MASK_PIXELS = 4_000_000   # object pixels; beyond, the cloud is an input error, not a slow run
 
 
 @dataclass(frozen=True)
@@ -35,6 +39,13 @@ class PerceptionConfig:
     outlier_neighbors: int = 20
     outlier_std: float = 2.0
     normal_radius: float = 0.012  # m
+
+    def __post_init__(self):
+        if not 32 <= self.num_points <= 100_000 or not 1 <= self.min_points <= self.num_points:
+            raise ConfigError(f"perception.num_points must be 32-100000 and min_points 1..num_points, got "
+                             f"{self.num_points} and {self.min_points}")
+        if not 0 < self.min_depth < self.max_depth or not self.voxel_size > 0 or self.erode_px < 0:
+            raise ConfigError("perception: need 0 < min_depth < max_depth, voxel_size > 0 and erode_px >= 0")
 
 
 @dataclass(frozen=True)
@@ -71,6 +82,12 @@ def observation_to_cloud(obs: Observation, cfg: PerceptionConfig = PerceptionCon
     if n_mask < cfg.min_points:
         raise InputError(f"mask has {n_mask} pixels; at least {cfg.min_points} are needed "
                          "(is the object in view, and is the mask for this image?)")
+    if n_mask > MAX_MASK_SHARE * mask.size:
+        raise InputError(f"mask covers {n_mask / mask.size:.0%} of the image; it must mask one object, not the "
+                         "scene (check the segmenter's output, or its inversion)")
+    if n_mask > MAX_MASK_PIXELS:
+        raise InputError(f"mask has {n_mask} pixels (over {MAX_MASK_PIXELS}); downsample the depth image or crop "
+                         "the mask to the object")
     if cfg.erode_px > 0:
         kernel = np.ones((2 * cfg.erode_px + 1,) * 2, np.uint8)
         eroded = cv2.erode(mask.astype(np.uint8), kernel).astype(bool)
