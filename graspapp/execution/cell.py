@@ -24,10 +24,9 @@ from pathlib import Path
 
 import numpy as np
 
-from graspapp.execution.pick import execute_pick, motion_stage
+from graspapp.execution.pick import execute_pick, move_to_observe
 from graspapp.geometry.se3 import invert
 from graspapp.hardware.base import RobotHardware
-from graspapp.motion.collision import Mode
 from graspapp.perception.segment import tabletop_mask
 from graspapp.pipeline import Pipeline
 from graspapp.types import Observation, StageResult
@@ -71,18 +70,11 @@ def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mas
     robot = pipe.robot
     t = time.perf_counter()
     pipe.world.clear_object()  # the last attempt's object is gone or moved
-    target = support_centre(pipe) + np.array([0.0, 0.0, 0.04])
     if not dry_run:
-        q_obs = pipe.observation_configuration(target, robot.home, rng)
-        traj = None if q_obs is None else pipe.planner.move(hw.arm.read_joints(), q_obs, Mode.TRANSIT, seed)
-        if traj is None:
-            stages.append(StageResult("observe", "no collision-free plan", time.perf_counter() - t,
-                                      {"error": "no reachable observation pose"}))
-            return "no collision-free plan"
-        moved = motion_stage(hw, "observe", traj)
-        if not moved.ok:
-            stages.append(moved)
-            return moved.status
+        failed = move_to_observe(pipe, hw, support_centre(pipe) + np.array([0.0, 0.0, 0.04]), rng, seed)
+        if failed:
+            stages.append(failed)
+            return failed.status
     frame = hw.camera.capture()
     mask = mask_source(frame, hw.camera) if mask_source else None
     if mask is None:

@@ -29,6 +29,7 @@ import numpy as np
 
 from graspapp.hardware.base import RobotHardware
 from graspapp.hardware.safety import SafetyError
+from graspapp.motion.collision import Mode
 from graspapp.motion.pick_planner import PickPlan
 from graspapp.types import JointTrajectory, StageResult
 
@@ -51,6 +52,19 @@ def motion_stage(hw: RobotHardware, name: str, traj: JointTrajectory) -> StageRe
     if res.tracking:
         detail["tracking"] = res.tracking
     return StageResult(name, REASONS[res.status], time.perf_counter() - t, detail)
+
+
+def move_to_observe(pipe, hw: RobotHardware, target: np.ndarray, rng, seed: int) -> StageResult | None:
+    """Plan and move to where the camera sees ``target`` (world, m); a failed "observe"
+    stage, or None once the arm is there."""
+    t = time.perf_counter()
+    q_obs = pipe.observation_configuration(target, pipe.robot.home, rng)
+    traj = None if q_obs is None else pipe.planner.move(hw.arm.read_joints(), q_obs, Mode.TRANSIT, seed)
+    if traj is None:
+        return StageResult("observe", "no collision-free plan", time.perf_counter() - t,
+                           {"error": "no reachable observation pose"})
+    moved = motion_stage(hw, "observe", traj)
+    return None if moved.ok else replace(moved, seconds=time.perf_counter() - t)
 
 
 def execute_pick(hw: RobotHardware, plan: PickPlan, grasp_force: float,

@@ -13,17 +13,15 @@ Example::
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from graspapp.errors import GraspAppError
-from graspapp.execution.pick import execute_pick, motion_stage
+from graspapp.execution.pick import execute_pick, move_to_observe
 from graspapp.geometry.se3 import invert, look_at
 from graspapp.hardware.pybullet_sim import PyBulletHardware
 from graspapp.hardware.safety import SafetyLimits
-from graspapp.motion.collision import Mode
 from graspapp.pipeline import Pipeline
 from graspapp.sim.camera import render
 from graspapp.sim.objects import ObjectSpec
@@ -78,23 +76,15 @@ def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None =
 
 
 def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, tag) -> str | None:
-    robot = pipe.robot
     # Observe: plan to the observation pose, capture.
     t = time.perf_counter()
-    target = cell.support_center + np.array([0.0, 0.0, 0.04])
-    q_obs = pipe.observation_configuration(target, robot.home, rng)
-    traj = None if q_obs is None else pipe.planner.move(hw.arm.read_joints(), q_obs, Mode.TRANSIT, seed)
-    if traj is None:
-        stages.append(StageResult("observe", "no collision-free plan", time.perf_counter() - t,
-                                  {"error": "no reachable observation pose"}))
-        return "no collision-free plan"
-    moved = motion_stage(hw, "observe", traj)
-    if not moved.ok:
-        stages.append(replace(moved, seconds=time.perf_counter() - t))
-        return moved.status
+    failed = move_to_observe(pipe, hw, cell.support_center + np.array([0.0, 0.0, 0.04]), rng, seed)
+    if failed:
+        stages.append(failed)
+        return failed.status
     frame = hw.camera.capture()
     obs = Observation(frame.depth, frame.labels == cell.object_body, frame.intrinsics, frame.T_world_cam, frame.rgb)
-    stages.append(StageResult("observe", "ok", time.perf_counter() - t, {"motion_seconds": round(traj.duration, 3)}))
+    stages.append(StageResult("observe", "ok", time.perf_counter() - t))
 
     t_obs = time.perf_counter()
     proposal = pipe.propose(obs, seed=seed)
