@@ -40,3 +40,23 @@ def box_scene():
     obs = Observation(frame.depth, frame.labels == body, frame.intrinsics, frame.T_world_cam, frame.rgb)
     yield obs, half, centre
     pb.disconnect(client)
+
+
+def write_box_capture(folder: Path):
+    """The box_scene's capture as files, as a user's camera would give them: depth.png
+    (uint16 mm), depth.npy (float32 m), mask.png, K.json, pose.json. Returns the frame."""
+    import json
+
+    import cv2
+
+    client = pb.connect(pb.DIRECT)
+    col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.03, 0.02, 0.05], physicsClientId=client)
+    body = pb.createMultiBody(0, col, -1, [0, 0, 0.05], physicsClientId=client)
+    frame = render(client, look_at(eye=[-0.42, 0.1, 0.47], target=[0.0, 0.0, 0.05]), CAMERA)
+    pb.disconnect(client)
+    cv2.imwrite(str(folder / "depth.png"), np.round(frame.depth * 1000).astype(np.uint16))
+    np.save(folder / "depth.npy", frame.depth.astype(np.float32))
+    cv2.imwrite(str(folder / "mask.png"), (frame.labels == body).astype(np.uint8) * 255)
+    (folder / "K.json").write_text(json.dumps(frame.intrinsics.to_dict()))
+    (folder / "pose.json").write_text(json.dumps({"T_world_cam": frame.T_world_cam.tolist()}))
+    return frame

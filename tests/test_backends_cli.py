@@ -6,7 +6,6 @@ import subprocess
 import sys
 import textwrap
 
-import cv2
 import numpy as np
 import pytest
 
@@ -30,22 +29,10 @@ def listed(what: str) -> list[str]:
 @pytest.fixture(scope="module")
 def capture(tmp_path_factory):
     """depth / mask / intrinsics / pose files of a rendered box, and a grasp NPZ for `file`."""
-    import pybullet as pb
-
-    from conftest import CAMERA
-    from graspapp.geometry.se3 import look_at
-    from graspapp.sim.camera import render
+    from conftest import write_box_capture
 
     d = tmp_path_factory.mktemp("capture")
-    client = pb.connect(pb.DIRECT)
-    col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.03, 0.02, 0.05], physicsClientId=client)
-    body = pb.createMultiBody(0, col, -1, [0, 0, 0.05], physicsClientId=client)
-    frame = render(client, look_at(eye=[-0.42, 0.1, 0.47], target=[0, 0, 0.05]), CAMERA)
-    pb.disconnect(client)
-    cv2.imwrite(str(d / "depth.png"), np.round(frame.depth * 1000).astype(np.uint16))
-    cv2.imwrite(str(d / "mask.png"), (frame.labels == body).astype(np.uint8) * 255)
-    (d / "K.json").write_text(json.dumps(frame.intrinsics.to_dict()))
-    (d / "pose.json").write_text(json.dumps({"T_world_cam": frame.T_world_cam.tolist()}))
+    write_box_capture(d)
     args = ["--depth", d / "depth.png", "--mask", d / "mask.png", "--intrinsics", d / "K.json",
             "--camera-pose", d / "pose.json"]
     r = graspapp("grasp", *args, "--generator", "antipodal", "--ranker", "analytic", "--out", d / "seed.npz")

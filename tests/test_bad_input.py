@@ -15,24 +15,11 @@ from graspapp.cli.main import main
 
 @pytest.fixture(scope="module")
 def cap(tmp_path_factory):
-    """A valid capture of a box (depth PNG in mm, mask, intrinsics, pose) and a tiny weights run."""
-    import pybullet as pb
-
-    from conftest import CAMERA
-    from graspapp.geometry.se3 import look_at
-    from graspapp.sim.camera import render
+    """A valid capture of a box (depth PNG in mm and .npy in m, mask, intrinsics, pose)."""
+    from conftest import write_box_capture
 
     d = tmp_path_factory.mktemp("cap")
-    c = pb.connect(pb.DIRECT)
-    col = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=[0.03, 0.02, 0.05], physicsClientId=c)
-    body = pb.createMultiBody(0, col, -1, [0, 0, 0.05], physicsClientId=c)
-    f = render(c, look_at(eye=[-0.42, 0.1, 0.47], target=[0, 0, 0.05]), CAMERA)
-    pb.disconnect(c)
-    cv2.imwrite(str(d / "depth.png"), np.round(f.depth * 1000).astype(np.uint16))
-    np.save(d / "depth.npy", f.depth.astype(np.float32))
-    cv2.imwrite(str(d / "mask.png"), (f.labels == body).astype(np.uint8) * 255)
-    (d / "K.json").write_text(json.dumps(f.intrinsics.to_dict()))
-    (d / "pose.json").write_text(json.dumps({"T_world_cam": f.T_world_cam.tolist()}))
+    write_box_capture(d)
     return d
 
 
