@@ -41,7 +41,7 @@ def benchmark_objects() -> list[str]:
 
 
 SETUPS = {"graspldm": {} if not WEIGHTS else {
-              "generator": {"options": {"graspldm": {"sampler": "ddim", "weights": WEIGHTS}}},
+              "generator": {"options": {"graspldm": {"weights": WEIGHTS}}},
               "ranking": {"options": {"classifier": {"weights": WEIGHTS}}}},
           "antipodal": {"generator": {"name": "antipodal"}, "ranking": {"name": "analytic"}}}
 if EXTERNAL:

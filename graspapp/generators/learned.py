@@ -41,6 +41,11 @@ from graspapp.types import GraspSet, Observation, PointCloud
 
 TASKS = ("top", "body", "bottom")
 SAMPLERS = ("ddpm", "ddim", "dpmsolver++", "unipc")
+# The default: DPM-Solver++ with 10 steps matches DDIM-100's success (shipped weights, single
+# view, median: 0.848 against 0.855 on held-out procedural objects, 0.632 against 0.620 on the
+# real-shape development set; full cloud 0.912 against 0.908) at a fifth of the time
+# (22 against 107 ms for 100 grasps): docs/benchmarks.md.
+DEFAULT_SAMPLER = "dpmsolver++"
 MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are for
 TASK_GUIDANCE = 2.0  # classifier-free guidance scale of task sampling (README: precision by scale)
 SHAPE_GUIDANCE = 3.0  # classifier-free guidance scale on the shape (README: success and EMD by scale)
@@ -116,7 +121,8 @@ class LatentGraspGenerator(GraspGenerator):
 
 
 @register_generator("graspldm")
-def _graspldm(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim", steps: int | None = None,
+def _graspldm(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = DEFAULT_SAMPLER,
+              steps: int | None = None,
               task: str | None = None, guidance: float | None = None, guidance_t_max: int | None = None,
               num_points: int = 1024, threads: int = 1) -> LatentGraspGenerator:
     return LatentGraspGenerator(gripper, weights, sampler, steps, task, num_points, threads, diffusion=True,
