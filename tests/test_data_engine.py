@@ -199,7 +199,6 @@ def test_scans_with_holes_and_multi_piece_urdfs_are_accepted(tmp_path):
     """An open scan is labelled as it is (mass from a robust volume); a URDF with several
     <collision> meshes is simulated with all of them (a U-shaped piece: the middle of the U
     is free, which its first piece alone would not show), with its own <inertial> mass."""
-    import h5py
     import trimesh
 
     tube = trimesh.creation.cylinder(0.03, 0.1, sections=32)

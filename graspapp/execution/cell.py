@@ -25,18 +25,13 @@ from pathlib import Path
 import numpy as np
 
 from graspapp.execution.pick import execute_pick, move_to_observe
+from graspapp.execution.runlog import stage_dict
 from graspapp.geometry.se3 import invert
 from graspapp.hardware.base import RobotHardware
 from graspapp.perception.segment import tabletop_mask
 from graspapp.pipeline import Pipeline
 from graspapp.types import Observation, StageResult
 from graspapp.viz import draw_grasps, save_rgb
-
-HARDWARE_REASONS = ("protective stop", "reflex", "connection lost", "declined by operator")
-
-
-def _stage_dict(s: StageResult) -> dict:
-    return {"name": s.name, "status": s.status, "seconds": round(s.seconds, 4), **({"detail": s.detail} if s.detail else {})}
 
 
 def support_centre(pipe: Pipeline) -> np.ndarray:
@@ -62,7 +57,7 @@ def pick_attempt(pipe: Pipeline, hw: RobotHardware, *, seed: int, object_name: s
     tag = f"{object_name}_s{seed}"
     reason = _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mask_source, tag)
     record.update(failure_reason=reason, success=reason is None and not dry_run,
-                  stages=[_stage_dict(s) for s in stages])
+                  stages=[stage_dict(s) for s in stages])
     return record
 
 

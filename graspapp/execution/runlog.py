@@ -43,6 +43,11 @@ def config_hash(config: dict) -> str:
     return hashlib.sha256(json.dumps(config, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def stage_dict(s) -> dict:
+    """A StageResult as a record's JSON."""
+    return {"name": s.name, "status": s.status, "seconds": round(s.seconds, 4), **({"detail": s.detail} if s.detail else {})}
+
+
 def record_key(r: dict) -> tuple:
     return r["object"], r["seed"], r["robot"], r["generator"], r.get("ranker"), r.get("config_hash")
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from graspapp.errors import GraspAppError
 from graspapp.execution.pick import execute_pick, move_to_observe
+from graspapp.execution.runlog import stage_dict
 from graspapp.geometry.se3 import invert, look_at
 from graspapp.hardware.pybullet_sim import PyBulletHardware
 from graspapp.hardware.safety import SafetyLimits
@@ -32,10 +33,6 @@ from graspapp.viz import draw_grasps, save_rgb
 FAILURE_REASONS = ("object unstable on support", "object not visible", "no grasps", "none above threshold", "no IK",
                    "no collision-free plan", "collision during execution", "safety stop", "protective stop", "reflex",
                    "connection lost", "missed grasp", "slipped during lift", "dropped during transfer", "missed bin")
-
-
-def _stage_dict(s: StageResult) -> dict:
-    return {"name": s.name, "status": s.status, "seconds": round(s.seconds, 4), **({"detail": s.detail} if s.detail else {})}
 
 
 def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None = None,
@@ -54,7 +51,7 @@ def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None =
             T_world_obj = cell.place_object(obj, rng)
         except GraspAppError as e:  # an object that cannot rest on the support: this trial only
             stages.append(StageResult("scene", "object unstable on support", time.perf_counter() - t, {"error": str(e)}))
-            record.update(failure_reason="object unstable on support", stages=[_stage_dict(s) for s in stages])
+            record.update(failure_reason="object unstable on support", stages=[stage_dict(s) for s in stages])
             return record
         pipe.add_workcell_boxes(cell.boxes)
         hw = PyBulletHardware(cell, SafetyLimits.for_robot(robot, pipe.kin, boxes=cell.boxes),
@@ -71,7 +68,7 @@ def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None =
                 save_rgb(out_dir / f"{tag}_end.png", _scene_picture(cell))
     finally:
         cell.close()
-    record["stages"] = [_stage_dict(s) for s in stages]
+    record["stages"] = [stage_dict(s) for s in stages]
     return record
 
 

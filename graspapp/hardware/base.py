@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from graspapp.hardware.safety import SafetyLimits
-from graspapp.types import CameraIntrinsics, JointTrajectory, RGBDFrame
+from graspapp.types import JointTrajectory, RGBDFrame
 
 
 MOTION_STATUSES = ("ok", "collision", "tracking_error", "protective_stop", "reflex", "emergency_stop",
