@@ -61,7 +61,8 @@ def board_pose(rgb: np.ndarray, K: np.ndarray, board, min_corners: int = 6) -> n
     return T
 
 
-def _angle(R: np.ndarray) -> float:
+def angle_deg(R: np.ndarray) -> float:
+    """The rotation angle of R (3, 3) in degrees."""
     return float(np.degrees(np.arccos(np.clip((np.trace(R) - 1) / 2, -1, 1))))
 
 
@@ -79,7 +80,7 @@ def solve_hand_eye(T_base_tool: list[np.ndarray], T_cam_board: list[np.ndarray])
     boards = [Tg @ X @ Tc for Tg, Tc in zip(T_base_tool, T_cam_board)]
     mean_t = np.mean([b[:3, 3] for b in boards], axis=0)
     dt = np.array([np.linalg.norm(b[:3, 3] - mean_t) for b in boards]) * 1000
-    dr = np.array([_angle(boards[0][:3, :3].T @ b[:3, :3]) for b in boards])
+    dr = np.array([angle_deg(boards[0][:3, :3].T @ b[:3, :3]) for b in boards])
     return X, {"views": len(boards), "board_spread_mm_rms": round(float(np.sqrt((dt ** 2).mean())), 3),
                "board_spread_mm_max": round(float(dt.max()), 3), "board_spread_deg_max": round(float(dr.max()), 3)}
 

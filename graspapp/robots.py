@@ -89,6 +89,20 @@ class WorkcellSpec:
     bin_size: tuple[float, float, float]
     keep_out: tuple[KeepOutSpec, ...] = ()
 
+    @property
+    def support_top(self) -> float:
+        return float(self.support_size[2])
+
+    @property
+    def support_center(self) -> np.ndarray:
+        """The centre of the support's top face (m, robot base frame)."""
+        return np.array([*self.support_xy, self.support_top])
+
+    @property
+    def place_position(self) -> np.ndarray:
+        """Where the gripper's grasp centre releases the object: above the bin centre."""
+        return np.array([*self.bin_xy, self.bin_size[2] + 0.18])
+
 
 @dataclass(frozen=True)
 class Box:

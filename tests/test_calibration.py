@@ -7,7 +7,7 @@ import shutil
 import numpy as np
 import pytest
 
-from graspapp.calibration import _angle, charuco_board, sim_views, solve_hand_eye, write_hand_eye
+from graspapp.calibration import angle_deg, charuco_board, sim_views, solve_hand_eye, write_hand_eye
 from graspapp.robots import robots_dir
 
 
@@ -17,7 +17,7 @@ def test_hand_eye_recovers_the_mount(robot):
     tools, boards, truth = sim_views(robot, board, 10, seed=1)
     assert len(boards) == 10
     X, res = solve_hand_eye(tools, boards)
-    assert _angle(truth[:3, :3].T @ X[:3, :3]) <= 0.5
+    assert angle_deg(truth[:3, :3].T @ X[:3, :3]) <= 0.5
     assert np.linalg.norm(truth[:3, 3] - X[:3, 3]) <= 0.002
     assert res["views"] == 10 and res["board_spread_mm_max"] < 5.0
 

@@ -87,7 +87,7 @@ def _real_views(args, board, board_xy):
 
 
 def run(args) -> int:
-    from graspapp.calibration import _angle, charuco_board, sim_views, solve_hand_eye, write_hand_eye
+    from graspapp.calibration import angle_deg, charuco_board, sim_views, solve_hand_eye, write_hand_eye
     from graspapp.robots import load_robot, robots_dir
 
     board = charuco_board(args.board)
@@ -109,7 +109,7 @@ def run(args) -> int:
     print(f"T_{robot.tool_frame}_camera =\n{np.array2string(X, precision=5, suppress_small=True)}")
     print("residuals: " + json.dumps(residuals))
     if truth is not None:
-        print(f"against the simulated mount: rotation {_angle(truth[:3, :3].T @ X[:3, :3]):.3f} deg, "
+        print(f"against the simulated mount: rotation {angle_deg(truth[:3, :3].T @ X[:3, :3]):.3f} deg, "
               f"translation {np.linalg.norm(truth[:3, 3] - X[:3, 3]) * 1000:.2f} mm")
     if args.write:
         path = robots_dir() / f"{args.robot}.toml"

@@ -34,16 +34,6 @@ from graspapp.types import Observation, StageResult
 from graspapp.viz import draw_grasps, save_rgb
 
 
-def support_centre(pipe: Pipeline) -> np.ndarray:
-    wc = pipe.robot.workcell
-    return np.array([*wc.support_xy, wc.support_size[2]])
-
-
-def place_position(pipe: Pipeline) -> np.ndarray:
-    wc = pipe.robot.workcell
-    return np.array([*wc.bin_xy, wc.bin_size[2] + 0.18])
-
-
 def pick_attempt(pipe: Pipeline, hw: RobotHardware, *, seed: int, object_name: str = "object",
                  out_dir: Path | None = None, dry_run: bool = False, confirm: Callable[[object], bool] = lambda p: True,
                  mask_source: Callable[[np.ndarray, object], np.ndarray] | None = None) -> dict:
@@ -66,14 +56,14 @@ def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mas
     t = time.perf_counter()
     pipe.world.clear_object()  # the last attempt's object is gone or moved
     if not dry_run:
-        failed = move_to_observe(pipe, hw, support_centre(pipe) + np.array([0.0, 0.0, 0.04]), rng, seed)
+        failed = move_to_observe(pipe, hw, robot.workcell.support_center + np.array([0.0, 0.0, 0.04]), rng, seed)
         if failed:
             stages.append(failed)
             return failed.status
     frame = hw.camera.capture()
     mask = mask_source(frame, hw.camera) if mask_source else None
     if mask is None:
-        mask = tabletop_mask(frame.depth, frame.intrinsics.K, frame.T_world_cam, support_centre(pipe))
+        mask = tabletop_mask(frame.depth, frame.intrinsics.K, frame.T_world_cam, robot.workcell.support_center)
     obs = Observation(frame.depth, mask, frame.intrinsics, frame.T_world_cam, frame.rgb)
     stages.append(StageResult("observe", "ok", time.perf_counter() - t, {"mask_pixels": int(mask.sum())}))
     t_obs = time.perf_counter()
@@ -84,7 +74,7 @@ def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mas
             save_rgb(out_dir / f"{tag}_view.png", obs.rgb)
         return proposal.failed
     t = time.perf_counter()
-    outcome = pipe.plan(hw.arm.read_joints(), proposal, place_position(pipe), float(robot.workcell.support_size[2]),
+    outcome = pipe.plan(hw.arm.read_joints(), proposal, robot.workcell.place_position, robot.workcell.support_top,
                         seed=seed)
     plan = outcome.plan
     stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,

@@ -57,18 +57,15 @@ class Workcell:
 
     @property
     def support_top(self) -> float:
-        return float(self.robot.workcell.support_size[2])
+        return self.robot.workcell.support_top
 
     @property
     def support_center(self) -> np.ndarray:
-        sx, sy = self.robot.workcell.support_xy
-        return np.array([sx, sy, self.support_top])
+        return self.robot.workcell.support_center
 
     @property
     def place_position(self) -> np.ndarray:
-        """Where the gripper's grasp centre releases the object: above the bin centre."""
-        bx, by = self.robot.workcell.bin_xy
-        return np.array([bx, by, self.robot.workcell.bin_size[2] + 0.18])
+        return self.robot.workcell.place_position
 
     # -- object -------------------------------------------------------------------------
     def place_object(self, spec: ObjectSpec, rng: np.random.Generator, tries: int = 8) -> np.ndarray:
