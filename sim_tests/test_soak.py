@@ -19,7 +19,9 @@ import numpy as np
 from graspapp.cli.trial import expand_objects
 from graspapp.config import from_dict
 from graspapp.execution.trial import FAILURE_REASONS, run_trial
+from graspapp.geometry.se3 import make_pose, rot_z
 from graspapp.pipeline import Pipeline, PipelineConfig
+from graspapp.robots import load_robot
 from graspapp.sim.objects import list_objects
 
 TRIALS = int(os.environ.get("GRASPAPP_SOAK_TRIALS", "1000"))
@@ -35,6 +37,21 @@ EXTERNAL = f"{sys.executable} -c \"import sys, numpy as np; from graspapp.genera
            "gripper='franka_hand')\" {input} {output}"
 
 
+def top_down_file(robot: str, path: Path) -> Path:
+    """A grasp file for the ``file`` backend: top-down grasps over the robot's support, world
+    frame, at a few heights and yaws (they fit some objects and miss others, as a file would)."""
+    spec = load_robot(robot)
+    centre, g = spec.workcell.support_center, spec.gripper
+    poses = []
+    for h in (0.01, 0.02, 0.04, 0.06):
+        for yaw in np.linspace(0, np.pi, 6, endpoint=False):
+            R = rot_z(yaw) @ np.diag([1.0, -1.0, -1.0])          # +z (approach) points down
+            poses.append(make_pose(R, centre + [0, 0, h + g.grasp_depth]))
+    np.savez(path, poses=np.array(poses), widths=np.full(len(poses), g.max_width), frame="world",
+             gripper=g.name)
+    return path
+
+
 def rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
@@ -46,10 +63,15 @@ def test_soak():
               "antipodal": {"generator": {"name": "antipodal"}, "ranking": {"name": "analytic"}},
               "external": {"generator": {"name": "external", "options": {"external": {"command": EXTERNAL}}},
                            "ranking": {"name": "analytic"}}}
+    OUT.mkdir(parents=True, exist_ok=True)
     pipes = {(s, r): Pipeline(from_dict(PipelineConfig, {"robot": r, **cfg})) for s, cfg in setups.items()
              for r in ("fr3", "ur10e")}
+    for r in ("fr3", "ur10e"):
+        path = top_down_file(r, OUT / f"grasps-{r}.npz")
+        pipes[("file", r)] = Pipeline(from_dict(PipelineConfig, {
+            "robot": r, "generator": {"name": "file", "options": {"file": {"path": str(path)}}},
+            "ranking": {"name": "analytic"}}))
     rng = np.random.default_rng(0)
-    OUT.mkdir(parents=True, exist_ok=True)
     rows, crashes, rss = [], [], [rss_mb()]
     t0 = time.time()
     for k in range(TRIALS):
@@ -71,7 +93,7 @@ def test_soak():
     report = {"trials": TRIALS, "crashes": crashes, "unclassified": unclassified,
               "successes": sum(r["success"] for r in rows),
               "by_setup": {s: {"trials": sum(r["setup"] == s for r in rows),
-                               "successes": sum(r["success"] for r in rows if r["setup"] == s)} for s in setups},
+                               "successes": sum(r["success"] for r in rows if r["setup"] == s)} for s in (*setups, "file")},
               "peak_rss_mb": rss, "seconds": round(time.time() - t0)}
     (OUT / "report.json").write_text(json.dumps(report, indent=1))
     print(json.dumps({k: v for k, v in report.items() if k != "peak_rss_mb"} | {"rss_start_end_mb": [rss[0], rss[-1]]}))
