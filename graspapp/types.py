@@ -282,3 +282,83 @@ class StageResult:
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+
+@dataclass(frozen=True)
+class SceneRecord:
+    """What ``graspapp view`` shows of one trial or grasp request, saved beside its results.
+
+    frame: the frame of everything below ("world" = robot base, or "camera").
+    cloud: (N, 3) observed object points; grasps: the ranked grasps; chosen: index into
+    them (-1: none). planned / executed: (M, D + 1) arm joints (rad) then gripper width
+    (m), sampled every ``planned_dt`` / ``executed_dt`` s; ``planned_phase`` (M,) indexes
+    ``PHASES``. ``object_track`` (K, 7): the object's centre-of-mass pose (x, y, z, qx,
+    qy, qz, qw) at each executed sample. ``object_shapes``: the object's visual shapes, in
+    its centre-of-mass frame, as (PyBullet geometry type, dimensions (3,), mesh file,
+    T_com_shape (4, 4)); ``T_world_object``: its true centre-of-mass pose before the pick.
+    """
+
+    PHASES = ("to pre-grasp", "approach", "lift", "transfer")
+
+    robot: str
+    frame: str
+    cloud: np.ndarray
+    grasps: GraspSet
+    chosen: int = -1
+    T_world_cam: np.ndarray | None = None
+    planned: np.ndarray | None = None
+    planned_dt: float = 0.0
+    planned_phase: np.ndarray | None = None
+    executed: np.ndarray | None = None
+    executed_dt: float = 0.0
+    object_track: np.ndarray | None = None
+    object_name: str = ""
+    object_shapes: tuple = ()
+    T_world_object: np.ndarray | None = None
+    outcome: str = ""
+
+    def __post_init__(self):
+        object.__setattr__(self, "cloud", _array(self.cloud, "cloud", (None, 3)))
+        if self.grasps.frame != self.frame:
+            raise InputError(f"scene grasps are in frame '{self.grasps.frame}', the scene in '{self.frame}'")
+        if not -1 <= self.chosen < len(self.grasps):
+            raise InputError(f"chosen grasp {self.chosen} is not one of the {len(self.grasps)} grasps")
+        for name in ("planned", "executed"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, _array(getattr(self, name), name, (None, None)))
+        if self.object_track is not None and (self.executed is None or len(self.object_track) != len(self.executed)):
+            raise InputError("object_track needs one pose per executed sample")
+
+    def save(self, path: str | Path) -> None:
+        a: dict[str, Any] = dict(robot=np.array(self.robot), frame=np.array(self.frame),
+                                 cloud=self.cloud.astype(np.float32), grasp_poses=self.grasps.poses,
+                                 grasp_widths=self.grasps.widths, grasp_scores=self.grasps.scores,
+                                 gripper=np.array(self.grasps.gripper), chosen=np.array(self.chosen),
+                                 object_name=np.array(self.object_name), outcome=np.array(self.outcome),
+                                 planned_dt=np.array(self.planned_dt), executed_dt=np.array(self.executed_dt))
+        for name in ("T_world_cam", "planned", "planned_phase", "executed", "object_track", "T_world_object"):
+            v = getattr(self, name)
+            if v is not None:
+                a[name] = v.astype(np.float32) if name in ("planned", "executed", "object_track") else v
+        if self.object_shapes:
+            a["shape_types"] = np.array([s[0] for s in self.object_shapes])
+            a["shape_dims"] = np.array([s[1] for s in self.object_shapes], dtype=float)
+            a["shape_files"] = np.array([s[2] for s in self.object_shapes])
+            a["shape_T"] = np.array([s[3] for s in self.object_shapes])
+        np.savez_compressed(path, **a)
+
+    @classmethod
+    def load(cls, path: str | Path) -> "SceneRecord":
+        try:
+            d = np.load(path, allow_pickle=False)
+            opt = {k: d[k] for k in ("T_world_cam", "planned", "planned_phase", "executed", "object_track",
+                                     "T_world_object") if k in d}
+            shapes = tuple(zip(d["shape_types"].tolist(), d["shape_dims"], d["shape_files"].tolist(), d["shape_T"])) \
+                if "shape_types" in d else ()
+            frame = str(d["frame"])
+            return cls(robot=str(d["robot"]), frame=frame, cloud=d["cloud"],
+                       grasps=GraspSet(d["grasp_poses"], d["grasp_widths"], d["grasp_scores"], frame, str(d["gripper"])),
+                       chosen=int(d["chosen"]), planned_dt=float(d["planned_dt"]), executed_dt=float(d["executed_dt"]),
+                       object_name=str(d["object_name"]), object_shapes=shapes, outcome=str(d["outcome"]), **opt)
+        except (OSError, KeyError, ValueError) as e:
+            raise InputError(f"cannot read scene NPZ '{path}': {e} (write one with graspapp trial --out DIR)") from None

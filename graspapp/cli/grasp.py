@@ -59,7 +59,8 @@ def run(args) -> int:
     frame = "world" if args.camera_pose else "camera"
     args.out.parent.mkdir(parents=True, exist_ok=True)
     ranked.save(args.out, convention=np.array("acronym"),
-                frame_note=np.array("world = robot base" if args.camera_pose else "camera = OpenCV optical frame"))
+                frame_note=np.array("world = robot base" if args.camera_pose else "camera = OpenCV optical frame"),
+                cloud=proposal.perception.cloud_world.points.astype(np.float32))  # for graspapp view
     if frame == "camera":  # 'world' was the camera frame all along
         np.savez(args.out, **{**dict(np.load(args.out)), "frame": np.array("camera")})
     args.out.with_suffix(".config.toml").write_text(config_toml(cfg))

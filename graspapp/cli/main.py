@@ -11,7 +11,7 @@ from graspapp.errors import GraspAppError
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from graspapp.cli import bench, calibrate, data, evaluate, grasp, info, pick, report, serve, train, trial
+    from graspapp.cli import bench, calibrate, data, evaluate, grasp, info, pick, report, serve, train, trial, view
 
     parser = argparse.ArgumentParser(prog="graspapp", description="GraspLDM grasp synthesis carried to a robot.")
     parser.add_argument("--version", action="version", version=f"graspapp {__version__}")
@@ -21,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     pick.add_parser(sub)
     calibrate.add_parser(sub)
     serve.add_parser(sub)
+    view.add_parser(sub)
     report.add_parser(sub)
     info.add_parser(sub)
     bench.add_parser(sub)

@@ -3,7 +3,8 @@
 Writes ``DIR/trials.jsonl`` (one line per trial, appended crash-safely as each finishes, so
 an interrupted run resumes; ``graspapp.execution.runlog``), ``DIR/summary.json``,
 ``DIR/config.toml`` (a folder holds one config), and PNG pictures (camera view with the
-ranked grasps and the chosen one; the scene at the end).
+ranked grasps and the chosen one; the scene at the end) and each trial's scene record
+``<object>_s<seed>_scene.npz`` for ``graspapp view`` (``--view`` shows them as they end).
 """
 
 from __future__ import annotations
@@ -12,10 +13,12 @@ import time
 from pathlib import Path
 
 from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline_config
+from graspapp.cli.view import add_view_args, hold, open_viewer
 from graspapp.config import to_dict
 from graspapp.errors import InputError
 from graspapp.execution.runlog import RunLog
 from graspapp.sim.objects import MESH_SUFFIXES, ObjectSpec, list_objects, resolve_object
+from graspapp.types import SceneRecord
 
 DEFAULT_OBJECTS = ["cylinder_can"]
 
@@ -35,6 +38,8 @@ def add_parser(sub) -> None:
     p.add_argument("--save-observation", action="store_true",
                    help="store each trial's masked depth, mask, RGB, intrinsics, camera pose and clouds (NPZ)")
     p.add_argument("--gui", action="store_true", help="show the PyBullet window")
+    p.add_argument("--view", action="store_true", help="show each trial in the 3D viewer as it ends (graspapp view)")
+    add_view_args(p, "--view-bind")
     add_config_args(p)
     p.set_defaults(func=run)
 
@@ -76,15 +81,20 @@ def run(args) -> int:
     log = RunLog(out, result_config(cfg), config_toml(cfg))
     jobs = [(o, args.seed + k) for o in objects for k in range(args.trials)]
     progress = Progress(len(jobs), "trial")
+    viewer = open_viewer(args.view_bind) if args.view else None
     records = []
     for obj, seed in jobs:
         done = log.done((obj.name, seed, cfg.robot, cfg.generator.name, cfg.ranking.name, log.hash))
+        if not done:
+            r = run_trial(pipe, obj, seed, out, save_observation=args.save_observation)
+            log.append(r)
+        tag = f"{obj.name}_s{seed}"
+        if viewer is not None and (out / f"{tag}_scene.npz").exists():
+            viewer.add(SceneRecord.load(out / f"{tag}_scene.npz"), tag)
         if done:
             records.append(done)
             progress.step(f"{obj.name} seed {seed}: already in {log.path.name}")
             continue
-        r = run_trial(pipe, obj, seed, out, save_observation=args.save_observation)
-        log.append(r)
         records.append(r)
         rate = sum(x["success"] for x in records) / len(records)
         progress.step(f"{obj.name} seed {seed}: {'success' if r['success'] else r['failure_reason']} "
@@ -93,6 +103,8 @@ def run(args) -> int:
     print(f"{summary['successes']}/{summary['trials']} successful ({summary['success_rate']:.0%}); "
           f"failures: {summary['failures_by_reason'] or 'none'}")
     print(f"median observation -> plan: {summary['median_observation_to_plan_seconds']} s; report in {out}/")
+    if viewer is not None:
+        hold(viewer, None)
     return 0
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from graspapp.execution.pick import execute_pick, move_to_observe
 from graspapp.execution.runlog import stage_dict
+from graspapp.execution.scene import scene_record
 from graspapp.geometry.se3 import invert
 from graspapp.hardware.base import RobotHardware
 from graspapp.perception.segment import tabletop_mask
@@ -45,13 +46,17 @@ def pick_attempt(pipe: Pipeline, hw: RobotHardware, *, seed: int, object_name: s
               "ranker": pipe.cfg.ranking.name, "hardware": type(hw).__name__, "dry_run": dry_run, "success": False,
               "failure_reason": None, "chosen_grasp": None}
     tag = f"{object_name}_s{seed}"
-    reason = _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mask_source, tag)
+    view: dict = {}
+    reason = _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mask_source, tag, view)
     record.update(failure_reason=reason, success=reason is None and not dry_run,
                   stages=[stage_dict(s) for s in stages])
+    if out_dir is not None and view.get("proposal") is not None and view["proposal"].perception is not None:
+        scene_record(robot, view["proposal"], view.get("plan"), "dry run" if dry_run and reason is None else reason,
+                     object_name=object_name).save(out_dir / f"{tag}_scene.npz")
     return record
 
 
-def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mask_source, tag) -> str | None:
+def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mask_source, tag, view) -> str | None:
     robot = pipe.robot
     t = time.perf_counter()
     pipe.world.clear_object()  # the last attempt's object is gone or moved
@@ -67,7 +72,7 @@ def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mas
     obs = Observation(frame.depth, mask, frame.intrinsics, frame.T_world_cam, frame.rgb)
     stages.append(StageResult("observe", "ok", time.perf_counter() - t, {"mask_pixels": int(mask.sum())}))
     t_obs = time.perf_counter()
-    proposal = pipe.propose(obs, seed=seed)
+    proposal = view["proposal"] = pipe.propose(obs, seed=seed)
     stages.extend(proposal.stages)
     if proposal.failed:
         if out_dir is not None:
@@ -76,7 +81,7 @@ def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mas
     t = time.perf_counter()
     outcome = pipe.plan(hw.arm.read_joints(), proposal, robot.workcell.place_position, robot.workcell.support_top,
                         seed=seed)
-    plan = outcome.plan
+    plan = view["plan"] = outcome.plan
     stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,
                               {"tried": outcome.tried, "failures": outcome.failures}))
     record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)

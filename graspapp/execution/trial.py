@@ -20,13 +20,14 @@ import numpy as np
 from graspapp.errors import GraspAppError
 from graspapp.execution.pick import execute_pick, move_to_observe
 from graspapp.execution.runlog import stage_dict
+from graspapp.execution.scene import scene_record
 from graspapp.geometry.se3 import invert, look_at
 from graspapp.hardware.pybullet_sim import PyBulletHardware
 from graspapp.hardware.safety import SafetyLimits
 from graspapp.pipeline import Pipeline
 from graspapp.sim.camera import render
-from graspapp.sim.objects import ObjectSpec
-from graspapp.sim.scene import Workcell
+from graspapp.sim.objects import ObjectSpec, visual_shapes
+from graspapp.sim.scene import SIM_DT, TRACE_STEPS, Workcell
 from graspapp.types import Observation, StageResult
 from graspapp.viz import draw_grasps, save_rgb
 
@@ -37,7 +38,9 @@ FAILURE_REASONS = ("object unstable on support", "object not visible", "no grasp
 
 def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None = None,
               save_observation: bool = False, tag: str | None = None) -> dict:
-    """Run one trial; returns the JSON-ready record written to trials.jsonl (README, "Commands")."""
+    """Run one trial; returns the JSON-ready record written to trials.jsonl (README, "Commands").
+    With ``out_dir``, also writes ``<tag>_view.png``, ``<tag>_end.png`` and the scene record
+    ``<tag>_scene.npz`` for ``graspapp view``."""
     robot = pipe.robot
     rng = np.random.default_rng(seed)
     stages: list[StageResult] = []
@@ -57,22 +60,31 @@ def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None =
         hw = PyBulletHardware(cell, SafetyLimits.for_robot(robot, pipe.kin, boxes=cell.boxes),
                               np.random.default_rng(seed + 1) if pipe.cfg.sim.depth_noise else None)
         record["object_pose_world"] = np.round(T_world_obj, 5).tolist()
+        T_world_com = cell.object_com_pose()
         stages.append(StageResult("scene", "ok", time.perf_counter() - t))
         with hw:
             hw.arm.reset(robot.home)
             hw.gripper.reset(robot.gripper.max_width)
-            reason = _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, tag)
+            if out_dir is not None:
+                cell.trace = []
+            view: dict = {}
+            reason = _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, tag, view)
             record["failure_reason"] = reason
             record["success"] = reason is None
             if out_dir is not None:
                 save_rgb(out_dir / f"{tag}_end.png", _scene_picture(cell))
+                if view.get("proposal") is not None and view["proposal"].perception is not None:
+                    scene_record(robot, view["proposal"], view.get("plan"), reason, trace=cell.trace,
+                                 trace_dt=TRACE_STEPS * SIM_DT, object_name=obj.name,
+                                 object_shapes=visual_shapes(cell.client, cell.object_body),
+                                 T_world_object=T_world_com).save(out_dir / f"{tag}_scene.npz")
     finally:
         cell.close()
     record["stages"] = [stage_dict(s) for s in stages]
     return record
 
 
-def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, tag) -> str | None:
+def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, tag, view) -> str | None:
     # Observe: plan to the observation pose, capture.
     t = time.perf_counter()
     failed = move_to_observe(pipe, hw, cell.support_center + np.array([0.0, 0.0, 0.04]), rng, seed)
@@ -84,7 +96,7 @@ def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, t
     stages.append(StageResult("observe", "ok", time.perf_counter() - t))
 
     t_obs = time.perf_counter()
-    proposal = pipe.propose(obs, seed=seed)
+    proposal = view["proposal"] = pipe.propose(obs, seed=seed)
     stages.extend(proposal.stages)
     if save_observation and out_dir is not None and proposal.perception is not None:
         p = proposal.perception
@@ -97,7 +109,7 @@ def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, t
 
     t = time.perf_counter()
     outcome = pipe.plan(hw.arm.read_joints(), proposal, cell.place_position, cell.support_top, seed=seed)
-    plan = outcome.plan
+    plan = view["plan"] = outcome.plan
     stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,
                               {"tried": outcome.tried, "failures": outcome.failures}))
     record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)

@@ -20,7 +20,7 @@ from graspapp.geometry.se3 import pose_from_pos_quat
 from graspapp.hardware.base import Arm, Camera, Gripper, GripperState, MotionResult, RGBDFrame, RobotHardware
 from graspapp.hardware.safety import SafetyLimits
 from graspapp.sim.camera import render
-from graspapp.sim.scene import SIM_DT, Workcell
+from graspapp.sim.scene import SIM_DT, TRACE_STEPS, Workcell
 from graspapp.types import JointTrajectory
 
 TRACKING_LIMIT = 0.08  # rad: beyond this the arm is blocked (a real arm would fault)
@@ -77,6 +77,8 @@ class PyBulletArm(Arm):
                                          forces=self.forces, positionGains=[0.3] * len(self.ids),
                                          velocityGains=[1.0] * len(self.ids), **self.kw)
             pb.stepSimulation(**self.kw)
+            if k % TRACE_STEPS == 0:
+                self.cell.record()
             if k % 4 == 0:
                 hit = self._collision()
                 if hit:
@@ -128,8 +130,10 @@ class PyBulletGripper(Gripper):
     def _run(self, target: float, max_seconds: float = 1.5) -> None:
         """Step until the fingers reach ``target`` width or stall (on an object) after moving."""
         still, moved = 0, False
-        for _ in range(int(max_seconds / SIM_DT)):
+        for k in range(int(max_seconds / SIM_DT)):
             pb.stepSimulation(**self.kw)
+            if k % TRACE_STEPS == 0:
+                self.cell.record()
             states = pb.getJointStates(self.cell.robot_body, self.ids, **self.kw)
             v = max(abs(st[1]) for st in states)
             moved |= v > 5e-3

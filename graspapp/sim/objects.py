@@ -24,7 +24,7 @@ import pybullet as pb
 import pybullet_data
 
 from graspapp.errors import InputError, UnknownNameError
-from graspapp.geometry.se3 import pose_to_pos_quat
+from graspapp.geometry.se3 import invert, pose_from_pos_quat, pose_to_pos_quat
 from graspapp.robots import CACHE_DIR, private_tmp
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply")
@@ -195,6 +195,18 @@ def spawn_object(client: int, spec: ObjectSpec, T_world_obj: np.ndarray) -> int:
     pb.changeDynamics(body, -1, lateralFriction=spec.friction, rollingFriction=2e-3, spinningFriction=2e-3,
                       physicsClientId=client)
     return body
+
+
+def visual_shapes(client: int, body: int) -> tuple:
+    """The body's base visual shapes as (PyBullet geometry type, dimensions (3,), mesh file,
+    T_com_shape (4, 4)): what a viewer needs to draw it at its centre-of-mass pose.
+    Dimensions: box extents; sphere (radius, ...); cylinder and capsule (length, radius, 0);
+    mesh scale."""
+    info = pb.getDynamicsInfo(body, -1, physicsClientId=client)
+    T_com_link = invert(pose_from_pos_quat(info[3], info[4]))
+    return tuple((int(d[2]), tuple(float(v) for v in d[3][:3]), d[4].decode(),
+                  T_com_link @ pose_from_pos_quat(d[5], d[6]))
+                 for d in pb.getVisualShapeData(body, physicsClientId=client) if d[1] == -1)
 
 
 def _shapes(client: int, spec: ObjectSpec) -> tuple[int, int]:

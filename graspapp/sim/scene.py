@@ -22,6 +22,7 @@ from graspapp.robots import Box, RobotSpec, workcell_boxes
 from graspapp.sim.objects import ObjectSpec, spawn_object
 
 SIM_DT = 1.0 / 240.0
+TRACE_STEPS = 4   # sim steps between two samples of the executed trace (60 Hz)
 SOLVER_ITERATIONS = 150  # grasp contacts converge slowly below ~150 PGS iterations (measured: docs/experiments.md)
 
 
@@ -44,6 +45,19 @@ class Workcell:
                            for j in range(pb.getNumJoints(self.robot_body, **kw))}
         self.object_body: int | None = None
         self.object_spec: ObjectSpec | None = None
+        # Set to [] to record, every TRACE_STEPS steps of a motion or a grip, a row of arm
+        # joints, gripper width and the object's centre-of-mass pose (x, y, z, quaternion xyzw).
+        self.trace: list[np.ndarray] | None = None
+        self._traced = [self.joint_index[n] for n in (*robot.arm_joints, *robot.finger_joints)]
+
+    def record(self) -> None:
+        if self.trace is None:
+            return
+        q = [st[0] for st in pb.getJointStates(self.robot_body, self._traced, **self.kw)]
+        D = len(self.robot.arm_joints)
+        pos, quat = (pb.getBasePositionAndOrientation(self.object_body, **self.kw) if self.object_body is not None
+                     else ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
+        self.trace.append(np.r_[q[:D], sum(q[D:]), pos, quat])
 
     # -- layout -------------------------------------------------------------------------
     def _static_box(self, box: Box) -> int:
@@ -102,10 +116,13 @@ class Workcell:
                 return True
         return False
 
+    def object_com_pose(self) -> np.ndarray:
+        """T_world_com: the object's centre-of-mass frame (PyBullet's base frame)."""
+        return pose_from_pos_quat(*pb.getBasePositionAndOrientation(self.object_body, **self.kw))
+
     def object_pose(self) -> np.ndarray:
         """T_world_obj of the object's mesh frame (PyBullet reports the centre-of-mass frame)."""
-        pos, quat = pb.getBasePositionAndOrientation(self.object_body, **self.kw)
-        T = pose_from_pos_quat(pos, quat)
+        T = self.object_com_pose()
         if self.object_spec is not None and self.object_spec.com is not None:
             T = T @ make_pose(t=-np.asarray(self.object_spec.com, float))
         return T
