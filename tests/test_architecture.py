@@ -17,7 +17,7 @@ LAYERS = [
     {"labeller", "generators", "ranking", "hardware"},
     {"data", "pipeline"},
     {"execution", "training"},
-    {"evaluation", "calibration", "server"},
+    {"evaluation", "calibration", "server", "viewer"},
     {"cli"},
 ]
 LAYER = {unit: k for k, units in enumerate(LAYERS) for unit in units}
