@@ -124,3 +124,31 @@ def test_trial_view_shows_the_live_run(tmp_path):
     run_and_shoot([sys.executable, "-m", "graspapp.cli.main", "trial", "--generator", "antipodal", "--ranker",
                    "analytic", "--trials", "1", "--out", str(out), "--view", "--view-bind",
                    f"127.0.0.1:{port}"], port, tmp_path, lambda: (out / "summary.json").exists())
+
+
+def test_viewer_animates_the_robot_along_both_trajectories(trial_dir):
+    """In process: the robot's hand follows Pinocchio's FK of the shown sample, and the
+    object follows the executed trace (it ends in the bin on a success)."""
+    from graspapp.motion.kinematics import Kinematics
+    from graspapp.viewer import Viewer
+
+    out, record = trial_dir
+    s = SceneRecord.load(out / "cylinder_can_s0_scene.npz")
+    kin = Kinematics(load_robot("fr3"))
+    viewer = Viewer("127.0.0.1", free_port())
+    try:
+        viewer.add(s, "t")
+        meshes = viewer.robots["fr3"]
+        for track, rows, dt in (("planned", s.planned, s.planned_dt), ("executed", s.executed, s.executed_dt)):
+            viewer.track.value = track
+            seen = []
+            for k in (0, len(rows) // 2, len(rows) - 1):
+                viewer._pose_at(k * dt)
+                seen.append(np.array([h.position for h in meshes.handles]))
+                hand = kin.fk(rows[k, :-1], kin.robot.tool_frame)[:3, 3]
+                assert np.linalg.norm(seen[-1] - hand, axis=1).min() < 0.12  # a hand mesh near the tool frame
+            assert np.abs(seen[0] - seen[-1]).max() > 0.1  # the robot moved
+        if record["success"]:
+            assert np.abs(viewer.object_node.position[:2] - np.array(load_robot("fr3").workcell.bin_xy)).max() < 0.2
+    finally:
+        viewer.close()
