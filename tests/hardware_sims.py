@@ -62,6 +62,23 @@ def franky_sim():
         stop(proc)
 
 
+FAKE_UR = Path(__file__).resolve().parent / "fake_ur.py"
+
+
+@contextmanager
+def fake_ur(host: str, *args: str):
+    """The fake UR e-Series controller and Robotiq URCap (``fake_ur.py``) on ``host``
+    (127.0.0.x: each test its own address), its own process, stopped by PID."""
+    proc = subprocess.Popen([sys.executable, str(FAKE_UR), "--host", host, *args], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        for port in (30004, 29999, 30003, 63352):
+            wait_port(host, port, proc)
+        yield proc
+    finally:
+        stop(proc)
+
+
 def fr3_mjcf(tmp: Path) -> Path:
     """franky-sim's FR3 MJCF with absolute mesh paths: franka-sim loads it instead of cloning
     a model from the internet."""

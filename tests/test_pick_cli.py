@@ -13,7 +13,6 @@ import pytest
 
 from hardware_sims import franky_sim
 
-pytest.importorskip("franky", reason="the franka extra is not installed: pip install -e '.[test]'")
 
 READ = ("import franky, json; r = franky.Robot('127.0.0.1', realtime_config=franky.RealtimeConfig.Ignore); "
         "g = franky.Gripper('127.0.0.1'); print(json.dumps([list(r.current_joint_positions), g.width]))")
@@ -30,6 +29,12 @@ def state():
 @pytest.fixture(scope="module")
 def capture(tmp_path_factory):
     """depth, rgb, intrinsics and pose of the FR3's camera on a box in the PyBullet cell."""
+    return capture_for("fr3", tmp_path_factory.mktemp("capture"))
+
+
+def capture_for(robot: str, d):
+    """Two folder-camera captures of a box in the robot's simulated cell, from its
+    observation pose."""
     from graspapp.config import from_dict
     from graspapp.hardware.pybullet_sim import PyBulletHardware
     from graspapp.hardware.safety import SafetyLimits
@@ -37,8 +42,8 @@ def capture(tmp_path_factory):
     from graspapp.sim.objects import resolve_object
     from graspapp.sim.scene import Workcell
 
-    d = tmp_path_factory.mktemp("capture")
-    pipe = Pipeline(from_dict(PipelineConfig, {"robot": "fr3", "generator": {"name": "antipodal"}}))
+    d.mkdir(parents=True, exist_ok=True)
+    pipe = Pipeline(from_dict(PipelineConfig, {"robot": robot, "generator": {"name": "antipodal"}}))
     cell = Workcell(pipe.robot)
     try:
         rng = np.random.default_rng(0)
@@ -65,6 +70,7 @@ def pick(*args):
 
 
 def test_dry_run_plans_and_sends_nothing(capture, tmp_path):
+    pytest.importorskip("franky", reason="the franka extra is not installed: pip install -e '.[test]'")
     with franky_sim():
         q0, w0 = state()
         r = pick("--camera", f"folder:{capture}", "--dry-run", "--out", tmp_path)
@@ -80,6 +86,7 @@ def test_dry_run_plans_and_sends_nothing(capture, tmp_path):
 def test_executed_attempts_report_one_outcome_each(capture, tmp_path):
     """Two attempts: each closes on nothing (no objects in franky-sim), backs out, and the
     next plans again from there."""
+    pytest.importorskip("franky", reason="the franka extra is not installed: pip install -e '.[test]'")
     with franky_sim():
         q0, _ = state()
         r = pick("--camera", f"folder:{capture}", "--yes", "--trials", "2", "--out", tmp_path)

@@ -32,7 +32,10 @@ def add_parser(sub) -> None:
     q.add_argument("--views", type=int, default=12)
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--sim", action="store_true", help="in the simulated cell, against the URDF's true mount")
-    q.add_argument("--host", help="the real arm (FR3 on franky)")
+    q.add_argument("--host", help="the real arm (FR3 on franky, UR10e on ur_rtde)")
+    q.add_argument("--hardware", choices=["franky", "ur_rtde"], default=None,
+                   help="the arm's driver (default: the robot's own)")
+    q.add_argument("--power-on", action="store_true", help="UR10e: power on and release the brakes if off")
     q.add_argument("--camera", default="realsense", help="as graspapp pick --camera")
     q.add_argument("--board-xy", default="0.45,0.25", help="where the board lies on the table (m, base frame)")
     q.add_argument("--taught", action="store_true", help="move the arm by hand to each view, Enter to capture")
@@ -43,11 +46,10 @@ def add_parser(sub) -> None:
 
 
 def _real_views(args, board, board_xy):
-    """Views on a real FR3: computed around the board (planned, safety-checked) or taught."""
+    """Views on a real arm: computed around the board (planned, safety-checked) or taught."""
     from graspapp.calibration import board_pose, view_targets
-    from graspapp.cli.pick import make_camera
+    from graspapp.cli.pick import make_camera, make_hardware
     from graspapp.config import from_dict
-    from graspapp.hardware.franka import FrankaHardware
     from graspapp.hardware.safety import SafetyLimits
     from graspapp.motion.collision import Mode
     from graspapp.pipeline import Pipeline, PipelineConfig
@@ -61,7 +63,7 @@ def _real_views(args, board, board_xy):
     safety = SafetyLimits.for_robot(robot, kin, boxes=boxes, speed=args.speed)
     tools, boards = [], []
     rng = np.random.default_rng(args.seed)
-    with FrankaHardware(args.host, safety, None, realtime=not args.no_realtime, joint_names=robot.arm_joints) as hw:
+    with make_hardware(args, robot, safety) as hw:
         hw.camera = make_camera(args.camera, lambda: np.eye(4))   # the pose is what is being calibrated
         targets = iter(view_targets(np.array([*board_xy, 0.0]), 4 * args.views, rng))
         while len(boards) < args.views:

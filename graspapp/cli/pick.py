@@ -3,6 +3,7 @@
     graspapp pick --robot fr3 --hardware franky --host ROBOT_IP --camera folder:CAPTURES
                   [--dry-run] [--speed 0.1] [--yes] [--trials K] [--object NAME] [--out DIR]
                   [--mask FILE] [--no-realtime]
+    graspapp pick --robot ur10e --hardware ur_rtde --host ROBOT_IP --camera realsense [--power-on]
 
 ``--camera`` is ``folder:DIR``, ``realsense``, ``realsense:RECORDING.db3`` (offline) or
 ``realsense:serial=SN``. Connects (a state read first: nothing moves without it), moves to the observation pose,
@@ -25,14 +26,13 @@ from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline
 from graspapp.errors import InputError
 from graspapp.hardware.safety import REAL_HARDWARE_SPEED
 
-HARDWARE = ("franky",)  # the UR10e's ur_rtde adapter is not written yet
+HARDWARE = {"franky": "fr3", "ur_rtde": "ur10e"}  # driver -> the robot it drives
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("pick", help="pick with a real arm (FR3 on franky) or a protocol simulator")
-    p.add_argument("--robot", help="fr3 (default: config)")
-    p.add_argument("--hardware", choices=HARDWARE, default="franky", help="the arm's driver")
-    p.add_argument("--host", required=True, help="the robot's address (FCI IP for the FR3)")
+    p = sub.add_parser("pick", help="pick with a real arm (FR3 on franky, UR10e on ur_rtde) or a protocol simulator")
+    p.add_argument("--robot", help="fr3 or ur10e (default: config, fr3)")
+    add_hardware_args(p)
     p.add_argument("--camera", required=True, metavar="SPEC",
                    help="folder:DIR (captures: depth.png, intrinsics.json, ...), realsense (live), "
                         "realsense:RECORDING.db3 (played back), realsense:serial=SN")
@@ -41,8 +41,6 @@ def add_parser(sub) -> None:
     p.add_argument("--speed", type=float, default=REAL_HARDWARE_SPEED,
                    help=f"velocity and acceleration cap, a fraction of the limits (default {REAL_HARDWARE_SPEED})")
     p.add_argument("--yes", action="store_true", help="execute without asking for confirmation")
-    p.add_argument("--no-realtime", action="store_true",
-                   help="ignore libfranka's real-time kernel check (simulators only; a real arm needs PREEMPT_RT)")
     p.add_argument("--generator", help="grasp generator backend (default: config, graspldm)")
     p.add_argument("--ranker", help="grasp ranker (default: config, classifier)")
     p.add_argument("--object", default="object", help="a name for the object, for the report")
@@ -51,6 +49,32 @@ def add_parser(sub) -> None:
     p.add_argument("--out", type=Path, default=None, help="output folder (default: out/pick-<time>)")
     add_config_args(p)
     p.set_defaults(func=run)
+
+
+def add_hardware_args(p) -> None:
+    p.add_argument("--hardware", choices=list(HARDWARE), default=None,
+                   help="the arm's driver (default: franky for the fr3, ur_rtde for the ur10e)")
+    p.add_argument("--host", required=True, help="the robot's address (FCI IP for the FR3, controller IP for the UR10e)")
+    p.add_argument("--no-realtime", action="store_true",
+                   help="FR3: ignore libfranka's real-time kernel check (simulators only; a real arm needs PREEMPT_RT)")
+    p.add_argument("--power-on", action="store_true",
+                   help="UR10e: power on and release the brakes through the dashboard when the robot is off")
+
+
+def make_hardware(args, robot, safety):
+    """The adapter for ``--hardware`` (or the robot's own driver), not yet connected."""
+    driver = args.hardware or next(d for d, r in HARDWARE.items() if r == robot.name)
+    if HARDWARE[driver] != robot.name:
+        raise InputError(f"--hardware {driver} drives the {HARDWARE[driver]}; --robot is {robot.name}")
+    if driver == "franky":
+        from graspapp.hardware.franka import FrankaHardware
+
+        return FrankaHardware(args.host, safety, None, realtime=not args.no_realtime, joint_names=robot.arm_joints,
+                              max_width=robot.gripper.max_width)
+    from graspapp.hardware.ur import URHardware
+
+    return URHardware(args.host, safety, None, joint_names=robot.arm_joints, max_width=robot.gripper.max_width,
+                      power_on=args.power_on)
 
 
 def make_camera(spec: str, pose_source):
@@ -82,7 +106,6 @@ def run(args) -> int:
     from graspapp.execution.runlog import RunLog
     from graspapp.cli.trial import result_config
     from graspapp.hardware.cameras import read_mask
-    from graspapp.hardware.franka import FrankaHardware
     from graspapp.hardware.safety import SafetyLimits
     from graspapp.pipeline import Pipeline
     from graspapp.robots import workcell_boxes
@@ -95,15 +118,12 @@ def run(args) -> int:
                                                      "ranking.name": args.ranker})
     pipe = Pipeline(cfg)
     robot = pipe.robot
-    if robot.name != "fr3":
-        raise InputError(f"--hardware franky drives an FR3; --robot is {robot.name}")
     boxes = workcell_boxes(robot.workcell)
     pipe.add_workcell_boxes(boxes)
     safety = SafetyLimits.for_robot(robot, pipe.kin, boxes=boxes, speed=args.speed)
     out = args.out or Path("out") / time.strftime("pick-%Y%m%d-%H%M%S")
-    log = RunLog(out, result_config(cfg) | {"hardware": args.hardware, "dry_run": args.dry_run}, config_toml(cfg))
-    hw = FrankaHardware(args.host, safety, None, realtime=not args.no_realtime, joint_names=robot.arm_joints,
-                        max_width=robot.gripper.max_width)
+    hw = make_hardware(args, robot, safety)
+    log = RunLog(out, result_config(cfg) | {"hardware": type(hw).__name__, "dry_run": args.dry_run}, config_toml(cfg))
 
     def confirm(plan) -> bool:
         if args.yes:

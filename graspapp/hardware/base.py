@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from graspapp.errors import GraspAppError
 from graspapp.hardware.safety import SafetyLimits
 from graspapp.types import JointTrajectory, RGBDFrame
 
@@ -141,3 +142,24 @@ class RobotHardware(ABC):
 
     def __exit__(self, *exc) -> None:
         self.disconnect()
+
+
+class HardwareError(GraspAppError):
+    """The hardware refused a command or could not be reached (connection, recovery)."""
+
+
+def first_line(e: Exception) -> str:
+    """A driver exception's first line (its messages run to many)."""
+    return (str(e).strip().splitlines() or [type(e).__name__])[0][:300]
+
+
+def tracking_error(traj: JointTrajectory, samples: list[tuple[float, np.ndarray]], duration: float) -> dict:
+    """How closely the executed joints (timed samples) followed the plan: each sample's
+    distance (max over joints, rad) to the nearest planned sample (path deviation, blind to
+    timing), its max and RMS, and the executed against the planned duration."""
+    if not samples:
+        return {}
+    q = np.stack([x for _, x in samples])
+    d = np.abs(q[:, None, :] - traj.positions[None, :, :]).max(-1).min(1)
+    return {"samples": len(q), "max_rad": float(d.max()), "rms_rad": float(np.sqrt((d ** 2).mean())),
+            "seconds": round(duration, 3), "planned_seconds": round(traj.duration, 3)}

@@ -35,8 +35,9 @@ import time
 
 import numpy as np
 
-from graspapp.errors import ConfigError, GraspAppError
-from graspapp.hardware.base import Arm, Camera, Gripper, GripperState, MotionResult, RobotHardware
+from graspapp.errors import ConfigError
+from graspapp.hardware.base import (Arm, Camera, Gripper, GripperState, HardwareError, MotionResult, RobotHardware,
+                                    first_line, tracking_error)
 from graspapp.hardware.safety import SafetyLimits
 from graspapp.types import JointTrajectory
 
@@ -55,14 +56,6 @@ def _franky():
     except ImportError:
         raise ConfigError("the FR3 adapter needs franky-control: pip install 'graspapp[franka]'") from None
     return franky
-
-
-class HardwareError(GraspAppError):
-    """The hardware refused a command or could not be reached (connection, recovery)."""
-
-
-def _first_line(e: Exception) -> str:
-    return (str(e).strip().splitlines() or [type(e).__name__])[0][:300]
 
 
 class FrankaArm(Arm):
@@ -102,11 +95,11 @@ class FrankaArm(Arm):
             while not self.robot.join_motion(timeout=POLL_PERIOD):  # raises what the motion raised
                 samples.append((time.monotonic() - t0, self.read_joints()))
         except f.ControlException as e:
-            return MotionResult("reflex", time.monotonic() - t0, _first_line(e))
+            return MotionResult("reflex", time.monotonic() - t0, first_line(e))
         except f.NetworkException as e:
-            return MotionResult("connection_lost", time.monotonic() - t0, _first_line(e))
+            return MotionResult("connection_lost", time.monotonic() - t0, first_line(e))
         except RuntimeError as e:  # franky's own motion generator (Ruckig) refused the waypoints
-            return MotionResult("reflex", time.monotonic() - t0, f"franky motion generator: {_first_line(e)}")
+            return MotionResult("reflex", time.monotonic() - t0, f"franky motion generator: {first_line(e)}")
         duration = time.monotonic() - t0
         self.last_tracking = tracking_error(traj, samples, duration)
         err = self._settle(traj.positions[-1])
@@ -127,24 +120,12 @@ class FrankaArm(Arm):
         try:
             self.robot.stop()
         except Exception as e:  # a stop must never raise over the error that caused it
-            log.warning("FR3 stop: %s", _first_line(e))
+            log.warning("FR3 stop: %s", first_line(e))
 
     def recover(self) -> None:
         if self.robot.has_errors and not self.robot.recover_from_errors():
             raise HardwareError("the FR3 did not recover from its errors; check Desk (joints unlocked, "
                                 "FCI active, no E-stop), then retry")
-
-
-def tracking_error(traj: JointTrajectory, samples: list[tuple[float, np.ndarray]], duration: float) -> dict:
-    """How closely the executed joints (timed samples) followed the plan: each sample's
-    distance (max over joints, rad) to the nearest planned sample (path deviation, blind to
-    timing), its max and RMS, and the executed against the planned duration."""
-    if not samples:
-        return {}
-    q = np.stack([x for _, x in samples])
-    d = np.abs(q[:, None, :] - traj.positions[None, :, :]).max(-1).min(1)
-    return {"samples": len(q), "max_rad": float(d.max()), "rms_rad": float(np.sqrt((d ** 2).mean())),
-            "seconds": round(duration, 3), "planned_seconds": round(traj.duration, 3)}
 
 
 class FrankaGripper(Gripper):
@@ -191,10 +172,10 @@ class FrankaHardware(RobotHardware):
             q = np.array(robot.current_joint_positions, dtype=float)
             gripper = f.Gripper(self.host)
         except f.RealtimeException as e:
-            raise HardwareError(f"{_first_line(e)}: run on a PREEMPT_RT kernel, or pass --no-realtime for a "
+            raise HardwareError(f"{first_line(e)}: run on a PREEMPT_RT kernel, or pass --no-realtime for a "
                                 "simulator") from None
         except f.Exception as e:
-            raise HardwareError(f"cannot reach the FR3 at {self.host}: {_first_line(e)}; check the network, FCI "
+            raise HardwareError(f"cannot reach the FR3 at {self.host}: {first_line(e)}; check the network, FCI "
                                 "activation in Desk and the unlocked joints") from None
         if q.shape != (len(self.joint_names),) or not np.isfinite(q).all():
             raise HardwareError(f"the FR3 at {self.host} reported joints {q}; expected {len(self.joint_names)} finite "
