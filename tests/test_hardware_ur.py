@@ -75,6 +75,19 @@ def test_protective_stop_during_a_motion_then_recovery(pipe):
         assert r.ok, r
 
 
+def test_lost_connection_is_an_outcome_and_reconnect_works(pipe):
+    hw = hardware(pipe, "127.0.0.8")
+    with fake_ur("127.0.0.8"):
+        hw.connect()
+        q0 = hw.arm.read_joints()
+    r = hw.arm.execute(plan_to(pipe, q0, [0.2, 0, 0, 0, 0, 0]))   # the controller went away
+    assert r.status == "connection_lost", r
+    with fake_ur("127.0.0.8"):                                    # back (a restarted controller)
+        hw.reconnect()
+        assert hw.arm.execute(plan_to(pipe, hw.arm.read_joints(), [0.2, 0, 0, 0, 0, 0])).ok
+        hw.disconnect()
+
+
 def test_power_on_only_when_asked(pipe):
     with fake_ur("127.0.0.4", "--powered-off"):
         with pytest.raises(GraspAppError, match="not running.*--power-on"):

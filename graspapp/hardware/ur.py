@@ -130,6 +130,9 @@ class URArm(Arm):
 
     def stop(self) -> None:
         try:
+            if not self.c.isConnected():  # nothing to stop through; a command would block reconnecting
+                log.warning("UR10e stop: the RTDE connection is lost; the arm holds its last servo target")
+                return
             self.c.servoStop()
             self.c.stopJ(2.0)
         except Exception as e:  # a stop must never raise over the error that caused it
@@ -309,15 +312,22 @@ class URHardware(RobotHardware):
                                     f"({mode.strip()})")
             time.sleep(0.2)
 
+    def reconnect(self) -> None:
+        """After a lost connection: drop the old sessions, then connect afresh (state read,
+        control script, gripper activation), as ``connect``."""
+        self.disconnect()
+        self.connect()
+
     def disconnect(self) -> None:
         if self.arm is not None:
             self.arm.stop()
             try:
-                self.arm.c.stopScript()
+                if self.arm.c.isConnected():
+                    self.arm.c.stopScript()
                 self.arm.c.disconnect()
                 self.arm.r.disconnect()
                 self.arm.dash.disconnect()
-            except RuntimeError as e:
+            except Exception as e:  # the controller may be gone already
                 log.warning("UR10e disconnect: %s", first_line(e))
         if self._urcap is not None:
             self._urcap.close()
