@@ -32,7 +32,7 @@ from graspapp.ranking import FilterReport, filter_grasps, make_ranker
 from graspapp.ranking.rankers import REGISTRY as RANKERS, default_threshold
 from graspapp.registry import Registry
 from graspapp.robots import load_gripper, load_robot
-from graspapp.types import GraspSet, Observation, StageResult
+from graspapp.types import GraspSet, Observation, PointCloud, StageResult
 
 
 @dataclass(frozen=True)
@@ -121,6 +121,24 @@ class Pipeline:
                           else default_threshold(cfg.ranking.name))
         self.planner = PickPlanner(self.kin, self.world, cfg.planner)
 
+    def warm_up(self) -> float:
+        """Run a learned generator and the ranker once on a synthetic 6 cm box 0.5 m in front
+        of the camera, so a cell's first capture does not wait for the model's first call;
+        returns the seconds it took (0 for generators with nothing to warm)."""
+        if not self.generator.slow_first_call:
+            return 0.0
+        t = time.perf_counter()
+        u = np.random.default_rng(0).uniform(-0.03, 0.03, (512, 3))
+        face = np.argmax(np.abs(u), axis=1)
+        u[np.arange(len(u)), face] = np.sign(u[np.arange(len(u)), face]) * 0.03   # onto the box's faces
+        normals = np.zeros_like(u)
+        normals[np.arange(len(u)), face] = np.sign(u[np.arange(len(u)), face])
+        cloud = PointCloud(u + [0.0, 0.0, 0.5], "camera", normals)
+        grasps = self.generator.generate(cloud, 10, seed=0)
+        if len(grasps):  # the camera as the world frame
+            self.ranker.score(PointCloud(cloud.points, "world", normals), self.to_world(grasps, np.eye(4)))
+        return time.perf_counter() - t
+
     def add_workcell_boxes(self, boxes) -> None:
         for b in boxes:
             self.world.add_box(b.name, b.T_world_box, b.size, support=b.name == "support")
@@ -149,7 +167,7 @@ class Pipeline:
             return Proposal(perc, generated, None, None, stages)
 
         t = time.perf_counter()
-        world = self.to_world(generated, perc)
+        world = self.to_world(generated, perc.T_world_cam)
         scored = self.ranker.score(perc.cloud_world, world)
         rc = self.cfg.ranking
         limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up)
@@ -161,11 +179,11 @@ class Pipeline:
                                   {"kept": len(ranked), **asdict(report)}))
         return Proposal(perc, generated, ranked, report, stages)
 
-    def to_world(self, grasps: GraspSet, perc: PerceptionResult) -> GraspSet:
+    def to_world(self, grasps: GraspSet, T_world_cam: np.ndarray) -> GraspSet:
         """Generator output (camera or world frame, any registered gripper) -> world frame,
         this robot's gripper."""
         if grasps.frame == "camera":
-            grasps = grasps.transformed(perc.T_world_cam, "world")
+            grasps = grasps.transformed(T_world_cam, "world")
         elif grasps.frame != "world":
             raise InputError(f"generator returned grasps in frame '{grasps.frame}'; expected 'camera' or 'world'")
         if grasps.gripper != self.gripper.name:

@@ -165,7 +165,7 @@ def test_file_grasps_for_another_gripper_keep_their_centres(tmp_path, cloud):
     g = make_generator("file", gripper=pinch, path=str(path)).generate(pc, 5, seed=0)
     assert g.gripper == "franka_hand"  # the pipeline converts to the robot's gripper
     pipe = Pipeline(PipelineConfig(robot="ur10e", generator=PipelineConfig().generator.__class__(name="antipodal")))
-    world = pipe.to_world(g, observation_to_cloud(obs))
+    world = pipe.to_world(g, observation_to_cloud(obs).T_world_cam)
     assert world.gripper == "pinch_85" and pinch.grasp_depth != GRIPPER.grasp_depth
     expected = (obs.T_world_cam @ np.c_[grasp_centres(poses, GRIPPER), np.ones(5)].T).T[:, :3]
     assert np.allclose(grasp_centres(world.poses, pinch), expected, atol=1e-9)

@@ -122,6 +122,7 @@ def run(args) -> int:
     pipe.add_workcell_boxes(boxes)
     safety = SafetyLimits.for_robot(robot, pipe.kin, boxes=boxes, speed=args.speed)
     out = args.out or Path("out") / time.strftime("pick-%Y%m%d-%H%M%S")
+    pipe.warm_up()  # the model's first call (seconds) before the robot waits on it
     hw = make_hardware(args, robot, safety)
     log = RunLog(out, result_config(cfg) | {"hardware": type(hw).__name__, "dry_run": args.dry_run}, config_toml(cfg))
 

@@ -38,7 +38,9 @@ def run(args) -> int:
     except ImportError:
         raise InputError("graspapp serve needs pyzmq: pip install 'graspapp[serve]'") from None
     cfg = pipeline_config(args, robot=args.robot, **{"generator.name": args.generator, "ranking.name": args.ranker})
-    server = GraspServer(Pipeline(cfg), f"tcp://{host}:{port}")
+    pipe = Pipeline(cfg)
+    pipe.warm_up()  # the first request should not pay the model's first call
+    server = GraspServer(pipe, f"tcp://{host}:{port}")
     print(f"graspapp serve: {cfg.generator.name} + {cfg.ranking.name} for {cfg.robot}, listening on tcp://{host}:{port}",
           file=sys.stderr, flush=True)
     try:

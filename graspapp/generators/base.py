@@ -30,6 +30,7 @@ REGISTRY: Registry["GraspGenerator"] = Registry("generator", builtins=("graspapp
 class GraspGenerator(ABC):
     name: str = "?"
     deterministic: bool = True  # same cloud + seed -> same grasps
+    slow_first_call: bool = False  # the first call loads or compiles something (Pipeline.warm_up runs it)
 
     @abstractmethod
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,

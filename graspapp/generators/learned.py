@@ -53,6 +53,7 @@ SHAPE_GUIDANCE_T_MAX = 300  # ... applied on timesteps t < 300 only: as good as 
 
 
 class LatentGraspGenerator(GraspGenerator):
+    slow_first_call = True
     """GraspLDM (``diffusion=True``) or GraspVAE (``diffusion=False``) on one set of weights."""
 
     def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim",
