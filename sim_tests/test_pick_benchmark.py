@@ -4,7 +4,7 @@ present, x 10 random poses per robot, for the shipped default (GraspLDM + classi
 the analytic baseline (antipodal + analytic), with 95 % Wilson intervals, side by side.
 
     python -m pytest sim_tests -s                       # all setups, both robots
-    python -m pytest sim_tests -s -k antipodal          # one setup
+    python -m pytest sim_tests -s -k antipodal          # one setup (also: graspldm, graspldm_analytic)
     GRASPAPP_BENCH_EXTERNAL='python infer.py {input} {output}' python -m pytest sim_tests -s -k external
     GRASPAPP_BENCH_WEIGHTS=RUN python -m pytest sim_tests -s -k graspldm   # a graspapp train run's weights
 
@@ -43,7 +43,10 @@ def benchmark_objects() -> list[str]:
 SETUPS = {"graspldm": {} if not WEIGHTS else {
               "generator": {"options": {"graspldm": {"weights": WEIGHTS}}},
               "ranking": {"options": {"classifier": {"weights": WEIGHTS}}}},
-          "antipodal": {"generator": {"name": "antipodal"}, "ranking": {"name": "analytic"}}}
+          "antipodal": {"generator": {"name": "antipodal"}, "ranking": {"name": "analytic"}},
+          # the learned generator ranked analytically: which of the two learned parts costs picks
+          "graspldm_analytic": {"ranking": {"name": "analytic"}} if not WEIGHTS else {
+              "generator": {"options": {"graspldm": {"weights": WEIGHTS}}}, "ranking": {"name": "analytic"}}}
 if EXTERNAL:
     SETUPS["external"] = {"generator": {"name": "external", "options": {"external": {"command": EXTERNAL}}},
                           "ranking": {"name": "generator"}}

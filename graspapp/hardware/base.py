@@ -17,6 +17,7 @@ Example::
 
 from __future__ import annotations
 
+import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -87,6 +88,15 @@ class Arm(ABC):
     @abstractmethod
     def stop(self) -> None:
         """Stop now and hold position (idempotent; safe to call when not moving)."""
+
+    def settle(self, goal: np.ndarray, within: float = 0.003, timeout: float = 1.0, period: float = 0.01) -> float:
+        """Wait (up to ``timeout`` s) until the joints are ``within`` rad of ``goal`` after a
+        motion returned (a simulator lags up to 36 mrad; a real arm settles in ms); returns
+        the remaining error (rad, max over joints)."""
+        t0 = time.monotonic()
+        while (err := float(np.abs(self.read_joints() - goal).max())) > within and time.monotonic() - t0 < timeout:
+            time.sleep(period)
+        return err
 
     def recover(self) -> None:
         """Clear a reflex or protective stop so motion can resume (where the hardware has one)."""

@@ -102,19 +102,11 @@ class FrankaArm(Arm):
             return MotionResult("reflex", time.monotonic() - t0, f"franky motion generator: {first_line(e)}")
         duration = time.monotonic() - t0
         self.last_tracking = tracking_error(traj, samples, duration)
-        err = self._settle(traj.positions[-1])
+        err = self.settle(traj.positions[-1], period=POLL_PERIOD)
         if err > SETTLE_TOLERANCE:
             return MotionResult("tracking_error", duration, f"stopped {err:.3f} rad short of the goal",
                                 self.last_tracking)
         return MotionResult("ok", duration, tracking=self.last_tracking)
-
-    def _settle(self, goal: np.ndarray, within: float = 0.003, timeout: float = 1.0) -> float:
-        """Wait (up to ``timeout`` s) until the joints are ``within`` rad of ``goal`` after a
-        motion returned (a simulator lags up to 36 mrad; a real FR3 settles in ms)."""
-        t0 = time.monotonic()
-        while (err := float(np.abs(self.read_joints() - goal).max())) > within and time.monotonic() - t0 < timeout:
-            time.sleep(POLL_PERIOD)
-        return err
 
     def stop(self) -> None:
         try:

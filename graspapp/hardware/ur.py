@@ -108,7 +108,7 @@ class URArm(Arm):
             return MotionResult("connection_lost", time.monotonic() - t0, first_line(e))
         duration = time.monotonic() - t0
         self.last_tracking = tracking_error(traj, samples, duration)
-        err = self._settle(traj.positions[-1])
+        err = self.settle(traj.positions[-1], period=SERVO_PERIOD)
         status = self._safety_status()
         if status:
             return MotionResult(status, duration, self._why(status), self.last_tracking)
@@ -121,12 +121,6 @@ class URArm(Arm):
         return {"protective_stop": f"protective stop (safety mode {self.r.getSafetyMode()}, status bits "
                                    f"{self.r.getSafetyStatusBits()})",
                 "emergency_stop": "emergency stop pressed", "connection_lost": "RTDE connection lost"}.get(status, "")
-
-    def _settle(self, goal: np.ndarray, within: float = 0.003, timeout: float = 1.0) -> float:
-        t0 = time.monotonic()
-        while (err := float(np.abs(self.read_joints() - goal).max())) > within and time.monotonic() - t0 < timeout:
-            time.sleep(SERVO_PERIOD)
-        return err
 
     def stop(self) -> None:
         try:
