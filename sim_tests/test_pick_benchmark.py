@@ -1,7 +1,8 @@
 """The pick benchmark: every built-in object (procedural shapes and pybullet_data's real
 meshes: duck, teddy, mug, jenga block, ...) plus the 5 YCB scans of ../shared/objects when
-present, x 10 random poses per robot, for the shipped default (GraspLDM + classifier) and
-the analytic baseline (antipodal + analytic), with 95 % Wilson intervals, side by side.
+present, x 10 random poses per robot, for the default (GraspLDM + analytic ranker), GraspLDM
++ the shipped classifier, and the analytic baseline (antipodal + analytic), with 95 % Wilson
+intervals, side by side.
 
     python -m pytest sim_tests -s                       # all setups, both robots
     python -m pytest sim_tests -s -k antipodal          # one setup (also: graspldm, graspldm_analytic)
@@ -40,11 +41,11 @@ def benchmark_objects() -> list[str]:
     return list_objects() + ycb
 
 
-SETUPS = {"graspldm": {} if not WEIGHTS else {
+SETUPS = {"graspldm": {"ranking": {"name": "classifier"}} if not WEIGHTS else {
               "generator": {"options": {"graspldm": {"weights": WEIGHTS}}},
-              "ranking": {"options": {"classifier": {"weights": WEIGHTS}}}},
+              "ranking": {"name": "classifier", "options": {"classifier": {"weights": WEIGHTS}}}},
           "antipodal": {"generator": {"name": "antipodal"}, "ranking": {"name": "analytic"}},
-          # the learned generator ranked analytically: which of the two learned parts costs picks
+          # the default since 2026-12-17: the learned generator ranked analytically
           "graspldm_analytic": {"ranking": {"name": "analytic"}} if not WEIGHTS else {
               "generator": {"options": {"graspldm": {"weights": WEIGHTS}}}, "ranking": {"name": "analytic"}}}
 if EXTERNAL:

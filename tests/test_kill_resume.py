@@ -63,7 +63,8 @@ def test_trial(tmp_path):
     assert len({x["config_hash"] for x in records}) == 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["trials"] == 4
-    other = run("trial", "--object", "cube_5cm", "--trials", "2", "--out", out, "--generator", "antipodal")
+    other = run("trial", "--object", "cube_5cm", "--trials", "2", "--out", out, "--generator", "antipodal",
+                "--ranker", "classifier")
     assert other.returncode == 2 and "another config" in other.stderr and "ranking.name analytic -> classifier" in \
         other.stderr, other.stderr
 

@@ -42,7 +42,7 @@ def add_parser(sub) -> None:
                    help=f"velocity and acceleration cap, a fraction of the limits (default {REAL_HARDWARE_SPEED})")
     p.add_argument("--yes", action="store_true", help="execute without asking for confirmation")
     p.add_argument("--generator", help="grasp generator backend (default: config, graspldm)")
-    p.add_argument("--ranker", help="grasp ranker (default: config, classifier)")
+    p.add_argument("--ranker", help="grasp ranker (default: config, analytic)")
     p.add_argument("--object", default="object", help="a name for the object, for the report")
     p.add_argument("--trials", type=int, default=1, help="attempts")
     p.add_argument("--seed", type=int, default=0)

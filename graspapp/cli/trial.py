@@ -31,7 +31,7 @@ def add_parser(sub) -> None:
                    help="built-in object name, @builtin (all 16), mesh (OBJ/STL/PLY), URDF, a folder with "
                         f"model.urdf, or a folder of such objects; repeatable (default: {', '.join(DEFAULT_OBJECTS)})")
     p.add_argument("--generator", help="grasp generator backend (default: config, graspldm)")
-    p.add_argument("--ranker", help="grasp ranker (default: config, classifier)")
+    p.add_argument("--ranker", help="grasp ranker (default: config, analytic)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first trial; trial k uses seed+k")
     p.add_argument("--trials", type=int, default=3, help="trials (random object poses) per object")
     p.add_argument("--out", type=Path, default=None, help="output folder (default: out/trial-<time>)")
