@@ -101,7 +101,9 @@ def test_unknown_backend_options_are_one_line_errors(override, message, tmp_path
 def test_each_ranker_brings_its_threshold():
     assert Pipeline(from_dict(PipelineConfig, {"ranking": {"name": "analytic"},
                                                "generator": {"name": "antipodal"}})).threshold == 0.3
-    assert Pipeline(from_dict(PipelineConfig, {"generator": {"name": "antipodal"}})).threshold == 0.5
+    assert Pipeline(from_dict(PipelineConfig, {"ranking": {"name": "classifier"},
+                                               "generator": {"name": "antipodal"}})).threshold == 0.5
+    assert Pipeline(from_dict(PipelineConfig, {"generator": {"name": "antipodal"}})).threshold == 0.3  # the default
     assert Pipeline(from_dict(PipelineConfig, {"ranking": {"threshold": 0.7},
                                                "generator": {"name": "antipodal"}})).threshold == 0.7
     with pytest.raises(ConfigError, match="threshold must be in"):
