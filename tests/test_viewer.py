@@ -10,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
 from browser import CHROMIUM, free_port, shoot_until
 from graspapp.config import from_dict
