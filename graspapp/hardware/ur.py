@@ -98,9 +98,7 @@ class URArm(Arm):
                 if status:
                     return MotionResult(status, time.monotonic() - t0, self._why(status))
                 if not self.c.servoJ(q.tolist(), 0.0, 0.0, SERVO_PERIOD, SERVO_LOOKAHEAD, SERVO_GAIN):
-                    status = self._safety_status() or "connection_lost"
-                    return MotionResult(status, time.monotonic() - t0, self._why(status) or "servoJ refused: "
-                                        "the control script is not running")
+                    return self._refused(t0)
                 samples.append((time.monotonic() - t0, self.read_joints()))
                 self.c.waitPeriod(tick)
             self.c.servoStop()
@@ -116,6 +114,19 @@ class URArm(Arm):
             return MotionResult("tracking_error", duration, f"stopped {err:.3f} rad short of the goal",
                                 self.last_tracking)
         return MotionResult("ok", duration, tracking=self.last_tracking)
+
+    def _refused(self, t0: float) -> MotionResult:
+        """servoJ refused: the control script stopped. The safety fields come on the receive
+        interface's own stream and may lag the refusal by a few packets: wait for them. A
+        script that stopped with no stop reported (stopped on the pendant) ends the motion
+        as a protective stop too: the recovery, re-uploading the script, is the same."""
+        t_end = time.monotonic() + 0.25
+        while (status := self._safety_status()) is None and time.monotonic() < t_end:
+            time.sleep(SERVO_PERIOD)
+        if status:
+            return MotionResult(status, time.monotonic() - t0, self._why(status))
+        return MotionResult("protective_stop", time.monotonic() - t0,
+                            "the control script stopped with no safety stop reported (stopped on the pendant?)")
 
     def _why(self, status: str) -> str:
         return {"protective_stop": f"protective stop (safety mode {self.r.getSafetyMode()}, status bits "
