@@ -150,6 +150,8 @@ def run(args) -> int:
                           f"{'planned (dry run)' if args.dry_run and not r['failure_reason'] else 'success' if r['success'] else r['failure_reason']}")
             if r["failure_reason"] in ("reflex", "protective stop"):
                 hw.arm.recover()
+            elif r["failure_reason"] == "connection lost" and k + 1 < args.trials:
+                hw.reconnect()  # a HardwareError here ends the run with its one line
     summary = log.write_summary(records)
     print(f"{summary['successes']}/{summary['trials']} successful; failures: {summary['failures_by_reason'] or 'none'}; "
           f"report in {out}/")

@@ -146,6 +146,12 @@ class RobotHardware(ABC):
     @abstractmethod
     def disconnect(self) -> None: ...
 
+    def reconnect(self) -> None:
+        """After a lost connection: drop the old sessions, then connect afresh (a state read
+        first, as ``connect``)."""
+        self.disconnect()
+        self.connect()
+
     def __enter__(self) -> "RobotHardware":
         self.connect()
         return self

@@ -317,12 +317,6 @@ class URHardware(RobotHardware):
                                     f"({mode.strip()})")
             time.sleep(0.2)
 
-    def reconnect(self) -> None:
-        """After a lost connection: drop the old sessions, then connect afresh (state read,
-        control script, gripper activation), as ``connect``."""
-        self.disconnect()
-        self.connect()
-
     def disconnect(self) -> None:
         if self.arm is not None:
             self.arm.stop()
