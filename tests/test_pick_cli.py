@@ -36,23 +36,13 @@ def capture_for(robot: str, d):
     """Two folder-camera captures of a box in the robot's simulated cell, from its
     observation pose."""
     from graspapp.config import from_dict
-    from graspapp.hardware.pybullet_sim import PyBulletHardware
-    from graspapp.hardware.safety import SafetyLimits
+    from graspapp.execution.trial import observation_capture
     from graspapp.pipeline import Pipeline, PipelineConfig
     from graspapp.sim.objects import resolve_object
-    from graspapp.sim.scene import Workcell
 
     d.mkdir(parents=True, exist_ok=True)
     pipe = Pipeline(from_dict(PipelineConfig, {"robot": robot, "generator": {"name": "antipodal"}}))
-    cell = Workcell(pipe.robot)
-    try:
-        rng = np.random.default_rng(0)
-        cell.place_object(resolve_object("box_small"), rng)
-        hw = PyBulletHardware(cell, SafetyLimits.for_robot(pipe.robot, pipe.kin))
-        hw.arm.reset(pipe.observation_configuration(cell.support_center + [0, 0, 0.04], pipe.robot.home, rng))
-        f = hw.camera.capture()
-    finally:
-        cell.close()
+    f, _ = observation_capture(pipe, resolve_object("box_small"))
     for k in (1, 2):   # two captures, taken in turn by the folder camera
         c = d / f"{k:04d}"
         c.mkdir()

@@ -161,23 +161,12 @@ def _capture(object_name: str, folder: Path):
     import cv2
 
     from graspapp.config import from_dict
-    from graspapp.hardware.pybullet_sim import PyBulletHardware
-    from graspapp.hardware.safety import SafetyLimits
+    from graspapp.execution.trial import observation_capture
     from graspapp.pipeline import Pipeline, PipelineConfig
     from graspapp.sim.objects import resolve_object
-    from graspapp.sim.scene import Workcell
 
     pipe = Pipeline(from_dict(PipelineConfig, {"robot": "fr3", "generator": {"name": "antipodal"}}))
-    cell = Workcell(pipe.robot)
-    try:
-        rng = np.random.default_rng(0)
-        cell.place_object(resolve_object(object_name), rng)
-        hw = PyBulletHardware(cell, SafetyLimits.for_robot(pipe.robot, pipe.kin))
-        hw.arm.reset(pipe.observation_configuration(cell.support_center + [0, 0, 0.04], pipe.robot.home, rng))
-        f = hw.camera.capture()
-        mask = f.labels == cell.object_body
-    finally:
-        cell.close()
+    f, mask = observation_capture(pipe, resolve_object(object_name))
     folder.mkdir(parents=True, exist_ok=True)
     cv2.imwrite(str(folder / "depth.png"), np.round(f.depth * 1000).astype(np.uint16))
     cv2.imwrite(str(folder / "mask.png"), mask.astype(np.uint8) * 255)

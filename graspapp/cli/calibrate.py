@@ -19,6 +19,7 @@ import sys
 
 import numpy as np
 
+from graspapp.cli.pick import add_hardware_args
 from graspapp.errors import InputError
 from graspapp.hardware.safety import REAL_HARDWARE_SPEED
 
@@ -32,15 +33,11 @@ def add_parser(sub) -> None:
     q.add_argument("--views", type=int, default=12)
     q.add_argument("--seed", type=int, default=0)
     q.add_argument("--sim", action="store_true", help="in the simulated cell, against the URDF's true mount")
-    q.add_argument("--host", help="the real arm (FR3 on franky, UR10e on ur_rtde)")
-    q.add_argument("--hardware", choices=["franky", "ur_rtde"], default=None,
-                   help="the arm's driver (default: the robot's own)")
-    q.add_argument("--power-on", action="store_true", help="UR10e: power on and release the brakes if off")
+    add_hardware_args(q, host_required=False)  # --hardware, --host (a real arm), --no-realtime, --power-on
     q.add_argument("--camera", default="realsense", help="as graspapp pick --camera")
     q.add_argument("--board-xy", default="0.45,0.25", help="where the board lies on the table (m, base frame)")
     q.add_argument("--taught", action="store_true", help="move the arm by hand to each view, Enter to capture")
     q.add_argument("--speed", type=float, default=REAL_HARDWARE_SPEED)
-    q.add_argument("--no-realtime", action="store_true", help="simulators only")
     q.add_argument("--write", action="store_true", help="write the result into the robot's TOML ([hand_eye])")
     q.set_defaults(func=run)
 

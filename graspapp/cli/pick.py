@@ -51,10 +51,11 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
-def add_hardware_args(p) -> None:
+def add_hardware_args(p, host_required: bool = True) -> None:
     p.add_argument("--hardware", choices=list(HARDWARE), default=None,
                    help="the arm's driver (default: franky for the fr3, ur_rtde for the ur10e)")
-    p.add_argument("--host", required=True, help="the robot's address (FCI IP for the FR3, controller IP for the UR10e)")
+    p.add_argument("--host", required=host_required,
+                   help="the robot's address (FCI IP for the FR3, controller IP for the UR10e)")
     p.add_argument("--no-realtime", action="store_true",
                    help="FR3: ignore libfranka's real-time kernel check (simulators only; a real arm needs PREEMPT_RT)")
     p.add_argument("--power-on", action="store_true",

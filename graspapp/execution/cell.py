@@ -24,15 +24,13 @@ from pathlib import Path
 
 import numpy as np
 
-from graspapp.execution.pick import execute_pick, move_to_observe
+from graspapp.execution.pick import execute_pick, move_to_observe, propose_and_plan
 from graspapp.execution.runlog import stage_dict
-from graspapp.execution.scene import scene_record
-from graspapp.geometry.se3 import invert
+from graspapp.execution.scene import PLAN_SEGMENTS, scene_record
 from graspapp.hardware.base import RobotHardware
 from graspapp.perception.segment import tabletop_mask
 from graspapp.pipeline import Pipeline
 from graspapp.types import Observation, StageResult
-from graspapp.viz import draw_grasps, save_rgb
 
 
 def pick_attempt(pipe: Pipeline, hw: RobotHardware, *, seed: int, object_name: str = "object",
@@ -61,7 +59,7 @@ def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mas
     t = time.perf_counter()
     pipe.world.clear_object()  # the last attempt's object is gone or moved
     if not dry_run:
-        failed = move_to_observe(pipe, hw, robot.workcell.support_center + np.array([0.0, 0.0, 0.04]), rng, seed)
+        failed = move_to_observe(pipe, hw, rng, seed)
         if failed:
             stages.append(failed)
             return failed.status
@@ -72,28 +70,11 @@ def _attempt(pipe, hw, rng, seed, stages, record, out_dir, dry_run, confirm, mas
     obs = Observation(frame.depth, mask, frame.intrinsics, frame.T_world_cam, frame.rgb)
     stages.append(StageResult("observe", "ok", time.perf_counter() - t, {"mask_pixels": int(mask.sum())}))
     t_obs = time.perf_counter()
-    proposal = view["proposal"] = pipe.propose(obs, seed=seed)
-    stages.extend(proposal.stages)
-    if proposal.failed:
-        if out_dir is not None:
-            save_rgb(out_dir / f"{tag}_view.png", obs.rgb)
-        return proposal.failed
-    t = time.perf_counter()
-    outcome = pipe.plan(hw.arm.read_joints(), proposal, robot.workcell.place_position, robot.workcell.support_top,
-                        seed=seed)
-    plan = view["plan"] = outcome.plan
-    stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,
-                              {"tried": outcome.tried, "failures": outcome.failures}))
-    record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
-    if out_dir is not None:
-        save_rgb(out_dir / f"{tag}_view.png", draw_grasps(obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam),
-                                                          proposal.ranked, pipe.gripper,
-                                                          chosen=plan.grasp_index if plan else None))
-    if plan is None:
-        return outcome.reason
-    record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(proposal.ranked.scores[plan.grasp_index]), 4),
-                              "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
-                              "frame": "world", "convention": "acronym"}
+    proposal, plan, failed = propose_and_plan(pipe, hw, obs, seed=seed, stages=stages, record=record, out_dir=out_dir,
+                                              tag=tag)
+    view["proposal"], view["plan"] = proposal, plan
+    if failed:
+        return failed
     if out_dir is not None:
         plot_plan(plan, robot.arm_joints, out_dir / f"{tag}_plan.png")
     if dry_run:
@@ -116,7 +97,7 @@ def plot_plan(plan, joint_names, path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(9, 4))
     t0 = 0.0
-    for name in ("to_pregrasp", "approach", "lift", "transfer"):
+    for name in PLAN_SEGMENTS:
         traj = getattr(plan, name)
         t = t0 + np.arange(len(traj.positions)) * traj.dt
         for j in range(traj.positions.shape[1]):

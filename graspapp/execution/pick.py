@@ -24,20 +24,26 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
+from graspapp.geometry.se3 import invert
 from graspapp.hardware.base import RobotHardware
 from graspapp.hardware.safety import SafetyError
 from graspapp.motion.collision import Mode
 from graspapp.motion.pick_planner import PickPlan
-from graspapp.types import JointTrajectory, StageResult
+from graspapp.types import JointTrajectory, Observation, StageResult
+from graspapp.viz import draw_grasps, save_rgb
 
 
 # MotionResult status -> failure reason
 REASONS = {"ok": "ok", "collision": "collision during execution", "tracking_error": "collision during execution",
            "protective_stop": "protective stop", "reflex": "reflex", "emergency_stop": "protective stop",
            "connection_lost": "connection lost"}
+
+
+OBSERVE_ABOVE = np.array([0.0, 0.0, 0.04])  # m: where the camera looks, above the support's top centre
 
 
 def motion_stage(hw: RobotHardware, name: str, traj: JointTrajectory) -> StageResult:
@@ -54,17 +60,48 @@ def motion_stage(hw: RobotHardware, name: str, traj: JointTrajectory) -> StageRe
     return StageResult(name, REASONS[res.status], time.perf_counter() - t, detail)
 
 
-def move_to_observe(pipe, hw: RobotHardware, target: np.ndarray, rng, seed: int) -> StageResult | None:
-    """Plan and move to where the camera sees ``target`` (world, m); a failed "observe"
-    stage, or None once the arm is there."""
+def move_to_observe(pipe, hw: RobotHardware, rng, seed: int) -> StageResult | None:
+    """Plan and move to where the camera sees the support (``OBSERVE_ABOVE`` its top
+    centre); a failed "observe" stage, or None once the arm is there."""
     t = time.perf_counter()
-    q_obs = pipe.observation_configuration(target, pipe.robot.home, rng)
+    q_obs = pipe.observation_configuration(pipe.robot.workcell.support_center + OBSERVE_ABOVE, pipe.robot.home, rng)
     traj = None if q_obs is None else pipe.planner.move(hw.arm.read_joints(), q_obs, Mode.TRANSIT, seed)
     if traj is None:
         return StageResult("observe", "no collision-free plan", time.perf_counter() - t,
                            {"error": "no reachable observation pose"})
     moved = motion_stage(hw, "observe", traj)
     return None if moved.ok else replace(moved, seconds=time.perf_counter() - t)
+
+
+def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, stages: list, record: dict,
+                     out_dir: Path | None = None, tag: str = ""):
+    """Perceive, generate, rank, then plan from the joints read now: the stages go to
+    ``stages``, ``observation_to_plan_s`` and ``chosen_grasp`` to ``record``, and with
+    ``out_dir`` the camera view with the ranked and the chosen grasps to ``<tag>_view.png``.
+    Returns (proposal, plan or None, failure reason or None)."""
+    t_obs = time.perf_counter()
+    proposal = pipe.propose(obs, seed=seed)
+    stages.extend(proposal.stages)
+    if proposal.failed:
+        if out_dir is not None:
+            save_rgb(out_dir / f"{tag}_view.png", obs.rgb)
+        return proposal, None, proposal.failed
+    t = time.perf_counter()
+    wc = pipe.robot.workcell
+    outcome = pipe.plan(hw.arm.read_joints(), proposal, wc.place_position, wc.support_top, seed=seed)
+    plan, ranked = outcome.plan, proposal.ranked
+    stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,
+                              {"tried": outcome.tried, "failures": outcome.failures}))
+    record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
+    if out_dir is not None:
+        save_rgb(out_dir / f"{tag}_view.png", draw_grasps(obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam), ranked,
+                                                          pipe.gripper, chosen=plan.grasp_index if plan else None))
+    if plan is None:
+        return proposal, None, outcome.reason
+    record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(ranked.scores[plan.grasp_index]), 4),
+                              "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
+                              "frame": "world", "convention": "acronym"}
+    return proposal, plan, None
 
 
 def execute_pick(hw: RobotHardware, plan: PickPlan, grasp_force: float,

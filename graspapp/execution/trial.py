@@ -18,18 +18,18 @@ from pathlib import Path
 import numpy as np
 
 from graspapp.errors import GraspAppError
-from graspapp.execution.pick import execute_pick, move_to_observe
+from graspapp.execution.pick import OBSERVE_ABOVE, execute_pick, move_to_observe, propose_and_plan
 from graspapp.execution.runlog import stage_dict
 from graspapp.execution.scene import scene_record
-from graspapp.geometry.se3 import invert, look_at
+from graspapp.geometry.se3 import look_at
 from graspapp.hardware.pybullet_sim import PyBulletHardware
 from graspapp.hardware.safety import SafetyLimits
 from graspapp.pipeline import Pipeline
 from graspapp.sim.camera import render
 from graspapp.sim.objects import ObjectSpec, visual_shapes
 from graspapp.sim.scene import SIM_DT, TRACE_STEPS, Workcell
-from graspapp.types import Observation, StageResult
-from graspapp.viz import draw_grasps, save_rgb
+from graspapp.types import Observation, RGBDFrame, StageResult
+from graspapp.viz import save_rgb
 
 FAILURE_REASONS = ("object unstable on support", "object not visible", "no grasps", "none above threshold", "no IK",
                    "no collision-free plan", "collision during execution", "safety stop", "protective stop", "reflex",
@@ -87,7 +87,7 @@ def run_trial(pipe: Pipeline, obj: ObjectSpec, seed: int, out_dir: Path | None =
 def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, tag, view) -> str | None:
     # Observe: plan to the observation pose, capture.
     t = time.perf_counter()
-    failed = move_to_observe(pipe, hw, cell.support_center + np.array([0.0, 0.0, 0.04]), rng, seed)
+    failed = move_to_observe(pipe, hw, rng, seed)
     if failed:
         stages.append(failed)
         return failed.status
@@ -95,33 +95,15 @@ def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, t
     obs = Observation(frame.depth, frame.labels == cell.object_body, frame.intrinsics, frame.T_world_cam, frame.rgb)
     stages.append(StageResult("observe", "ok", time.perf_counter() - t))
 
-    t_obs = time.perf_counter()
-    proposal = view["proposal"] = pipe.propose(obs, seed=seed)
-    stages.extend(proposal.stages)
+    proposal, plan, failed = propose_and_plan(pipe, hw, obs, seed=seed, stages=stages, record=record, out_dir=out_dir,
+                                              tag=tag)
+    view["proposal"], view["plan"] = proposal, plan
     if save_observation and out_dir is not None and proposal.perception is not None:
         p = proposal.perception
         obs.save(out_dir / f"{tag}_observation.npz", cloud_cam=p.cloud_cam.points, cloud_world=p.cloud_world.points,
                  normals_cam=p.cloud_cam.normals)
-    if proposal.failed:
-        if out_dir is not None:
-            save_rgb(out_dir / f"{tag}_view.png", obs.rgb)
-        return proposal.failed
-
-    t = time.perf_counter()
-    outcome = pipe.plan(hw.arm.read_joints(), proposal, cell.place_position, cell.support_top, seed=seed)
-    plan = view["plan"] = outcome.plan
-    stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,
-                              {"tried": outcome.tried, "failures": outcome.failures}))
-    record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
-    ranked = proposal.ranked
-    if out_dir is not None:
-        save_rgb(out_dir / f"{tag}_view.png", draw_grasps(obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam), ranked,
-                                                          pipe.gripper, chosen=plan.grasp_index if plan else None))
-    if plan is None:
-        return outcome.reason
-    record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(ranked.scores[plan.grasp_index]), 4),
-                              "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
-                              "frame": "world", "convention": "acronym"}
+    if failed:
+        return failed
     exec_stages = execute_pick(hw, plan, pipe.gripper.grasp_force, retime=pipe.planner.retime_from)
     stages.extend(exec_stages)
     failed = next((s.status for s in exec_stages if not s.ok), None)
@@ -132,6 +114,21 @@ def _run(pipe, cell, hw, rng, seed, stages, record, out_dir, save_observation, t
     in_bin = cell.object_in_bin()
     stages.append(StageResult("judge", "ok" if in_bin else "missed bin", time.perf_counter() - t))
     return None if in_bin else "missed bin"
+
+
+def observation_capture(pipe: Pipeline, obj: ObjectSpec, seed: int = 0) -> tuple[RGBDFrame, np.ndarray]:
+    """The robot's camera at its observation pose over ``obj`` dropped on the support (the
+    seed picks the pose), noiseless: the frame and the object's true mask."""
+    cell = Workcell(pipe.robot)
+    try:
+        rng = np.random.default_rng(seed)
+        cell.place_object(obj, rng)
+        hw = PyBulletHardware(cell, SafetyLimits.for_robot(pipe.robot, pipe.kin))
+        hw.arm.reset(pipe.observation_configuration(cell.support_center + OBSERVE_ABOVE, pipe.robot.home, rng))
+        frame = hw.camera.capture()
+        return frame, frame.labels == cell.object_body
+    finally:
+        cell.close()
 
 
 def _scene_picture(cell: Workcell) -> np.ndarray:

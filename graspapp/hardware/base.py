@@ -17,13 +17,14 @@ Example::
 
 from __future__ import annotations
 
+import importlib
 import time
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
 
-from graspapp.errors import GraspAppError
+from graspapp.errors import ConfigError, GraspAppError
 from graspapp.hardware.safety import SafetyLimits
 from graspapp.types import JointTrajectory, RGBDFrame
 
@@ -158,6 +159,14 @@ class RobotHardware(ABC):
 
     def __exit__(self, *exc) -> None:
         self.disconnect()
+
+
+def driver(module: str, what: str, package: str, extra: str):
+    """Import an optional driver module, or a ConfigError naming the extra to install."""
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ConfigError(f"{what} needs {package}: pip install 'graspapp[{extra}]'") from None
 
 
 class HardwareError(GraspAppError):

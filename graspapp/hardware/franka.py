@@ -35,9 +35,8 @@ import time
 
 import numpy as np
 
-from graspapp.errors import ConfigError
 from graspapp.hardware.base import (Arm, Camera, Gripper, GripperState, HardwareError, MotionResult, RobotHardware,
-                                    first_line, tracking_error)
+                                    driver, first_line, tracking_error)
 from graspapp.hardware.safety import SafetyLimits
 from graspapp.types import JointTrajectory
 
@@ -51,11 +50,7 @@ DYNAMICS_MARGIN = 1.1    # franky's dynamics factor over what the plan needs
 
 
 def _franky():
-    try:
-        import franky
-    except ImportError:
-        raise ConfigError("the FR3 adapter needs franky-control: pip install 'graspapp[franka]'") from None
-    return franky
+    return driver("franky", "the FR3 adapter", "franky-control", "franka")
 
 
 class FrankaArm(Arm):

@@ -20,19 +20,15 @@ from pathlib import Path
 
 import numpy as np
 
-from graspapp.errors import ConfigError, InputError
-from graspapp.hardware.base import Camera
+from graspapp.errors import InputError
+from graspapp.hardware.base import Camera, driver
 from graspapp.types import CameraIntrinsics, RGBDFrame
 
 WARMUP_FRAMES = 15  # live cameras: frames dropped while auto-exposure settles
 
 
 def _rs():
-    try:
-        import pyrealsense2 as rs
-    except ImportError:
-        raise ConfigError("the RealSense camera needs pyrealsense2: pip install 'graspapp[realsense]'") from None
-    return rs
+    return driver("pyrealsense2", "the RealSense camera", "pyrealsense2", "realsense")
 
 
 class RealSenseCamera(Camera):

@@ -37,9 +37,8 @@ import time
 
 import numpy as np
 
-from graspapp.errors import ConfigError
 from graspapp.hardware.base import (Arm, Camera, Gripper, GripperState, HardwareError, MotionResult, RobotHardware,
-                                    first_line, tracking_error)
+                                    driver, first_line, tracking_error)
 from graspapp.hardware.safety import SafetyLimits
 from graspapp.types import JointTrajectory
 
@@ -57,13 +56,8 @@ ROBOTIQ_FORCE = (20.0, 235.0)   # N: the 2F-85's grip force range, FOR 0..255
 
 
 def _ur():
-    try:
-        import dashboard_client
-        import rtde_control
-        import rtde_receive
-    except ImportError:
-        raise ConfigError("the UR10e adapter needs ur_rtde: pip install 'graspapp[ur]'") from None
-    return rtde_control, rtde_receive, dashboard_client
+    return tuple(driver(m, "the UR10e adapter", "ur_rtde", "ur") for m in ("rtde_control", "rtde_receive",
+                                                                           "dashboard_client"))
 
 
 class URArm(Arm):
