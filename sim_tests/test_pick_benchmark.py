@@ -8,6 +8,8 @@ intervals, side by side.
     python -m pytest sim_tests -s -k antipodal          # one setup (also: graspldm, graspldm_analytic)
     GRASPAPP_BENCH_EXTERNAL='python infer.py {input} {output}' python -m pytest sim_tests -s -k external
     GRASPAPP_BENCH_WEIGHTS=RUN python -m pytest sim_tests -s -k graspldm   # a graspapp train run's weights
+    GRASPAPP_BENCH_VARIANT='wide generator.num_grasps=400' python -m pytest sim_tests -s -k wide
+                                                        # the default with --set style overrides, as setup 'wide'
 
 Each (setup, robot) writes ``out/sim_benchmark/<setup>/<robot>/{trials.jsonl,summary.json}``
 and resumes from it; ``test_compare`` prints the table of every setup found there. The
@@ -16,13 +18,14 @@ bar: each setup picks a clear majority.
 
 import json
 import os
+import shlex
 from pathlib import Path
 
 import pytest
 
 from graspapp.cli.common import config_toml
 from graspapp.cli.trial import expand_objects, result_config
-from graspapp.config import from_dict
+from graspapp.config import apply_overrides, from_dict
 from graspapp.execution.runlog import RunLog
 from graspapp.execution.trial import run_trial
 from graspapp.pipeline import Pipeline, PipelineConfig
@@ -33,6 +36,7 @@ OUT = Path(__file__).resolve().parents[1] / "out" / "sim_benchmark"
 POSES = int(os.environ.get("GRASPAPP_BENCH_POSES", "10"))
 EXTERNAL = os.environ.get("GRASPAPP_BENCH_EXTERNAL")
 WEIGHTS = os.environ.get("GRASPAPP_BENCH_WEIGHTS")
+VARIANT = shlex.split(os.environ.get("GRASPAPP_BENCH_VARIANT", ""))
 
 
 def benchmark_objects() -> list[str]:
@@ -51,6 +55,8 @@ SETUPS = {"graspldm": {"ranking": {"name": "classifier"}} if not WEIGHTS else {
 if EXTERNAL:
     SETUPS["external"] = {"generator": {"name": "external", "options": {"external": {"command": EXTERNAL}}},
                           "ranking": {"name": "generator"}}
+if VARIANT:  # NAME KEY=VALUE ...: the default pipeline with those overrides
+    SETUPS[VARIANT[0]] = apply_overrides({}, VARIANT[1:])
 
 
 @pytest.mark.parametrize("setup", list(SETUPS))

@@ -10,7 +10,7 @@ from graspapp.generators import GraspGenerator, list_generators, make_generator,
 from graspapp.perception import observation_to_cloud
 from graspapp.ranking import filter_grasps, list_rankers, make_ranker
 from graspapp.robots import load_gripper
-from graspapp.types import GraspSet
+from graspapp.types import GraspSet, PointCloud
 
 GRIPPER = load_gripper("franka_hand")
 
@@ -135,6 +135,27 @@ def test_analytic_ranker_zeroes_colliding_grasps(cloud):
     g = GraspSet(poses, np.full(2, 0.04), np.ones(2), pc.frame)
     s = make_ranker("analytic", gripper=GRIPPER).score(pc, g)
     assert s.scores.tolist() == [0.0, 0.0]
+
+
+def test_analytic_ranker_friction_cone(cloud):
+    """With ``friction_cone`` (the default), grasps whose contact normals face their fingers keep their
+    scores, and the same grasps on a surface whose normals are turned 60 deg out of the
+    pads' cone (friction 1: 45 deg) score 0; without it, both score."""
+    pc, _ = cloud
+    g = make_generator("antipodal", gripper=GRIPPER).generate(pc, 30, seed=0)
+    c, s = np.cos(np.radians(60)), np.sin(np.radians(60))
+    axis = np.cross(g.poses[:, :3, 0].mean(0), [0.0, 0.0, 1.0])  # turn normals about an axis across the closing
+    axis /= np.linalg.norm(axis)
+    K = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+    R = np.eye(3) + s * K + (1 - c) * K @ K
+    turned = PointCloud(pc.points, pc.frame, pc.normals @ R.T)
+    cone = make_ranker("analytic", gripper=GRIPPER)  # the default
+    plain = make_ranker("analytic", gripper=GRIPPER, friction_cone=False)
+    kept = cone.score(pc, g).scores > 0
+    assert kept.mean() >= 0.7, kept.mean()
+    assert (cone.score(pc, g).scores[kept] == plain.score(pc, g).scores[kept]).all()
+    assert (plain.score(turned, g).scores > 0).mean() > 0.8
+    assert (cone.score(turned, g).scores == 0).mean() > 0.8
 
 
 def test_filters_count_every_reason(cloud):

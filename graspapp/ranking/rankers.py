@@ -3,9 +3,10 @@ grasps in the same frame). Chosen by name like generators.
 
 - ``analytic``: geometry of the cloud between the finger pads: the fingers and palm (and
   the volume they sweep on the approach) must be clear of points, the object must span
-  both halves of the pads, the surfaces at the two contacts should face the fingers
-  (antipodal), and grasps near the cloud's centroid (less torque on lift) score higher.
-  Needs normals.
+  both halves of the pads, each contact's surface must face its finger within the pads'
+  friction cone or be seen edge-on (``friction_cone``, on by default), surfaces facing the
+  fingers (antipodal) and grasps near the cloud's centroid (less torque on lift) score
+  higher. Needs normals.
 - ``generator``: keep the generator's own scores (for backends that score themselves).
 
 Example::
@@ -53,8 +54,10 @@ class AnalyticRanker(GraspRanker):
     name = "analytic"
     default_threshold = 0.3
 
-    def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005):
+    def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005,
+                 friction_cone: bool = True):
         self.gripper, self.fill_points, self.contact_band = gripper, fill_points, contact_band
+        self.friction_cone = friction_cone
 
     def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
         if cloud.frame != grasps.frame:
@@ -87,6 +90,13 @@ class AnalyticRanker(GraspRanker):
             # Near the centroid (a proxy for the centre of mass): less torque on the pads.
             near = 1 - np.clip(np.linalg.norm(tcp[chunk] - centroid, axis=1) / radius, 0, 1)
             usable = (body.sum(1) == 0) & pads_covered(local, closing, g)
+            if self.friction_cone:
+                # Each contact's mean normal inside the pads' friction cone, or its face seen
+                # edge-on (the face the finger meets is hidden), as the antipodal generator asks.
+                n_min = -np.where(near_min, nx, 0).sum(1) / np.maximum(near_min.sum(1), 1)
+                n_max = np.where(near_max, nx, 0).sum(1) / np.maximum(near_max.sum(1), 1)
+                cone = np.cos(np.arctan(g.pad_friction))
+                usable &= ((n_min >= cone) | (np.abs(n_min) < 0.3)) & ((n_max >= cone) | (np.abs(n_max) < 0.3))
             scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
         return grasps.with_scores(scores)
 
