@@ -334,7 +334,9 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
     settled pose and to the robot's gripper) given to the pick planner with the object's
     true surface as the obstacle, the first plannable one executed like a trial (pre-grasp,
     approach, close, lift, transfer, release). Reports the share of those picks that end in
-    the bin, the failure reasons, and per object."""
+    the bin, the failure reasons, and per object; and the same split into the grasps executed
+    as labelled and those the planner backed off from the support (another grasp than the
+    labelled one)."""
     from graspapp.config import from_dict
     from graspapp.execution.pick import execute_pick
     from graspapp.geometry.gripper import change_gripper
@@ -387,7 +389,11 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
                     if failed is None:
                         cell.settle(max_seconds=2.0)
                         failed = None if cell.object_in_bin() else "missed bin"
-                    row["attempts"].append({"outcome": failed or "success", "grasp": int(pick[out.plan.grasp_index])})
+                    # the planner backs a grasp off along its approach when the fingertips would
+                    # hit the support: then the arm executes another grasp than the labelled one
+                    back = float(np.linalg.norm(out.plan.T_world_grasp[:3, 3] - world[out.plan.grasp_index, :3, 3]))
+                    row["attempts"].append({"outcome": failed or "success", "grasp": int(pick[out.plan.grasp_index]),
+                                            "backoff_mm": round(back * 1000, 1)})
             finally:
                 cell.close()
         rows.append(row)
@@ -397,7 +403,14 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
     from graspapp.execution.runlog import wilson
     executed = [a for r in rows for a in r["attempts"] if a["outcome"] not in ("unreachable", "object unstable on support")]
     ok = sum(a["outcome"] == "success" for a in executed)
+
+    def share(attempts: list) -> dict:
+        k = sum(a["outcome"] == "success" for a in attempts)
+        return {"executed": len(attempts), "successes": k, "interval_95": wilson(k, len(attempts))}
+
     return {"data": str(data), "robot": robot, "objects": len(rows), "poses": poses,
             "executed": len(executed), "successes": ok, "success_rate": ok / len(executed) if executed else None,
             "interval_95": wilson(ok, len(executed)),
+            "as_labelled": share([a for a in executed if a["backoff_mm"] < 0.5]),
+            "backed_off": share([a for a in executed if a["backoff_mm"] >= 0.5]),
             "outcomes": dict(Counter(a["outcome"] for r in rows for a in r["attempts"])), "per_object": rows}

@@ -15,4 +15,5 @@ def test_labels_vs_picks_executes_positive_grasps(tmp_path):
     assert set(s["outcomes"]) <= {"success", "unreachable", "object unstable on support", "missed grasp",
                                   "slipped during lift", "dropped during transfer", "missed bin", "safety stop",
                                   "collision during execution"}
+    assert s["as_labelled"]["executed"] + s["backed_off"]["executed"] == s["executed"]
     json.dumps(s)
