@@ -55,10 +55,9 @@ class AnalyticRanker(GraspRanker):
     default_threshold = 0.3
 
     def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005,
-                 friction_cone: bool = True, max_closing_tilt: float | None = None):
+                 friction_cone: bool = True):
         self.gripper, self.fill_points, self.contact_band = gripper, fill_points, contact_band
         self.friction_cone = friction_cone
-        self.max_closing_tilt = max_closing_tilt  # deg from horizontal, world-frame clouds only (None: any)
 
     def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
         if cloud.frame != grasps.frame:
@@ -99,8 +98,6 @@ class AnalyticRanker(GraspRanker):
                 cone = np.cos(np.arctan(g.pad_friction))
                 usable &= ((n_min >= cone) | (np.abs(n_min) < 0.3)) & ((n_max >= cone) | (np.abs(n_max) < 0.3))
             scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
-        if self.max_closing_tilt is not None and cloud.frame == "world":
-            scores[np.abs(grasps.poses[:, 2, 0]) > np.sin(np.radians(self.max_closing_tilt))] = 0.0
         return grasps.with_scores(scores)
 
 
