@@ -83,7 +83,7 @@ class TrainConfig:
     width_weight: float = 1.0
     cache_clouds: int = 16
     ddm_latents: str = "sample"     # the diffusion stages learn z = mu + sigma * eps ("sample", the paper) or mu ("mean")
-    standardise_latents: bool = True  # diffusion on latents scaled to unit variance per dimension (False: raw)
+    standardise_latents: bool = False  # True: diffusion on latents scaled to unit variance per dimension
     classifier_crop: int = 96
     synthetic_negatives: float = 0.25
     generated_grasps: int = 0       # classifier: grasps per view from this run's own GraspLDM, physics-labelled (0: off)
