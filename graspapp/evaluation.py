@@ -402,15 +402,14 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
 
     from graspapp.execution.runlog import wilson
     executed = [a for r in rows for a in r["attempts"] if a["outcome"] not in ("unreachable", "object unstable on support")]
-    ok = sum(a["outcome"] == "success" for a in executed)
 
     def share(attempts: list) -> dict:
         k = sum(a["outcome"] == "success" for a in attempts)
         return {"executed": len(attempts), "successes": k, "interval_95": wilson(k, len(attempts))}
 
-    return {"data": str(data), "robot": robot, "objects": len(rows), "poses": poses,
-            "executed": len(executed), "successes": ok, "success_rate": ok / len(executed) if executed else None,
-            "interval_95": wilson(ok, len(executed)),
+    overall = share(executed)
+    return {"data": str(data), "robot": robot, "objects": len(rows), "poses": poses, **overall,
+            "success_rate": overall["successes"] / len(executed) if executed else None,
             "as_labelled": share([a for a in executed if a["backoff_mm"] < 0.5]),
             "backed_off": share([a for a in executed if a["backoff_mm"] >= 0.5]),
             "outcomes": dict(Counter(a["outcome"] for r in rows for a in r["attempts"])), "per_object": rows}

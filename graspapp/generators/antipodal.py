@@ -25,7 +25,7 @@ import numpy as np
 
 from graspapp.errors import InputError
 from graspapp.generators.base import GraspGenerator, register_generator
-from graspapp.geometry.gripper import gripper_regions, pads_covered, points_in_grasp_frames
+from graspapp.geometry.gripper import contact_in_cone, gripper_regions, pads_covered, points_in_grasp_frames
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, Observation, PointCloud
 
@@ -108,14 +108,7 @@ class AntipodalGenerator(GraspGenerator):
         n_min = np.clip(-np.einsum("kj,kj->k", nrm[i_min], x), -1, 1)   # faces the -x finger
         n_max = np.clip(np.einsum("kj,kj->k", nrm[i_max], x), -1, 1)    # faces the +x finger
         antipodal = 0.5 * (n_min + n_max)
-        # Friction cone (half-angle atan(mu)): each contact must face its finger within the
-        # cone, or be the edge of a face seen edge-on (|n.x| small: the face beyond it, which
-        # the fingers will meet, is hidden). Oblique contacts, such as corner pinches with
-        # normals at ~45 deg, and surfaces facing away are rejected.
-        cone = np.cos(np.arctan(g.pad_friction))
-        usable_min = (n_min >= cone) | (np.abs(n_min) < 0.3)
-        usable_max = (n_max >= cone) | (np.abs(n_max) < 0.3)
-        keep &= usable_min & usable_max
+        keep &= contact_in_cone(n_min, g.pad_friction) & contact_in_cone(n_max, g.pad_friction)
         # Side grasps whose far face is hidden: shift the centre away from p so the far
         # finger clears the unseen side (the coupled fingers re-centre the object).
         spare = np.clip(np.nan_to_num(g.max_width - width), 0, None)

@@ -107,6 +107,15 @@ def gripper_regions(local: np.ndarray, gripper: GripperSpec, open_width: float |
     return fingers | palm, closing
 
 
+def contact_in_cone(facing: np.ndarray, pad_friction: float, edge_on: float = 0.3) -> np.ndarray:
+    """Whether contacts can hold, given ``facing``: each contact normal's component along
+    the direction its finger pushes (1: square on). Inside the friction cone (half-angle
+    atan(mu)), or the edge of a face seen edge-on (|facing| < ``edge_on``: the face the
+    finger will meet is hidden). Oblique contacts, such as corner pinches with normals at
+    ~45 deg, and surfaces facing away are not."""
+    return (facing >= np.cos(np.arctan(pad_friction))) | (np.abs(facing) < edge_on)
+
+
 def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5,
                  along: bool = False) -> np.ndarray:
     """(G,) whether the object fills the finger pads: closing-region points at pad height in

@@ -20,7 +20,8 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from graspapp.errors import InputError
-from graspapp.geometry.gripper import grasp_centres, gripper_regions, pads_covered, points_in_grasp_frames
+from graspapp.geometry.gripper import (contact_in_cone, grasp_centres, gripper_regions, pads_covered,
+                                       points_in_grasp_frames)
 from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, PointCloud
@@ -80,9 +81,10 @@ class AnalyticRanker(GraspRanker):
             xmax = np.where(closing, x, -np.inf).max(1, keepdims=True)
             near_min = closing & (x < xmin + self.contact_band)
             near_max = closing & (x > xmax - self.contact_band)
+            n_near_min, n_near_max = np.maximum(near_min.sum(1), 1), np.maximum(near_max.sum(1), 1)
             # Surface facing the finger: its normal inside the friction cone about -x / +x.
-            face_min = np.where(near_min, np.clip(-nx, 0, 1), 0).sum(1) / np.maximum(near_min.sum(1), 1)
-            face_max = np.where(near_max, np.clip(nx, 0, 1), 0).sum(1) / np.maximum(near_max.sum(1), 1)
+            face_min = np.where(near_min, np.clip(-nx, 0, 1), 0).sum(1) / n_near_min
+            face_max = np.where(near_max, np.clip(nx, 0, 1), 0).sum(1) / n_near_max
             antipodal = np.maximum(face_min, face_max) * 0.6 + np.minimum(face_min, face_max) * 0.4
             fill = np.clip(closing.sum(1) / self.fill_points, 0, 1)
             mid = (np.where(np.isfinite(xmin[:, 0]), xmin[:, 0], 0) + np.where(np.isfinite(xmax[:, 0]), xmax[:, 0], 0)) / 2
@@ -90,13 +92,9 @@ class AnalyticRanker(GraspRanker):
             # Near the centroid (a proxy for the centre of mass): less torque on the pads.
             near = 1 - np.clip(np.linalg.norm(tcp[chunk] - centroid, axis=1) / radius, 0, 1)
             usable = (body.sum(1) == 0) & pads_covered(local, closing, g)
-            if self.friction_cone:
-                # Each contact's mean normal inside the pads' friction cone, or its face seen
-                # edge-on (the face the finger meets is hidden), as the antipodal generator asks.
-                n_min = -np.where(near_min, nx, 0).sum(1) / np.maximum(near_min.sum(1), 1)
-                n_max = np.where(near_max, nx, 0).sum(1) / np.maximum(near_max.sum(1), 1)
-                cone = np.cos(np.arctan(g.pad_friction))
-                usable &= ((n_min >= cone) | (np.abs(n_min) < 0.3)) & ((n_max >= cone) | (np.abs(n_max) < 0.3))
+            if self.friction_cone:  # each contact's mean normal, as the antipodal generator tests its own
+                usable &= contact_in_cone(-np.where(near_min, nx, 0).sum(1) / n_near_min, g.pad_friction)
+                usable &= contact_in_cone(np.where(near_max, nx, 0).sum(1) / n_near_max, g.pad_friction)
             scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
         return grasps.with_scores(scores)
 
