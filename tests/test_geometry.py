@@ -3,8 +3,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from graspapp.errors import InputError
-from graspapp.geometry.gripper import (change_gripper, from_convention, grasp_centres, gripper_regions,
-                                       points_in_grasp_frames)
+from graspapp.geometry.gripper import (change_gripper, contact_patches, from_convention, grasp_centres,
+                                       gripper_regions, pad_overlap, pads_overlap, points_in_grasp_frames)
 from graspapp.geometry.se3 import check_pose, invert, is_rigid, look_at, make_pose, pose_from_pos_quat, pose_to_pos_quat
 from graspapp.robots import load_gripper
 
@@ -78,6 +78,34 @@ def test_gripper_regions_classify_points():
     body, closing = gripper_regions(points_in_grasp_frames(pose, pts), g, g.max_width)
     assert closing[0].tolist() == [True, False, False, False]
     assert body[0].tolist() == [False, True, True, False]
+
+
+def test_pads_overlap_needs_both_fingers_on_the_object():
+    """A block filling the pads passes. Cut by a slope so that its +x side rises to the
+    last 3 mm of that finger's pad (the finger meets only its top edge), it does not,
+    though the -x finger is still fully covered."""
+    g = load_gripper("franka_hand")
+    pose = np.eye(4)[None]
+    xs, ys, zs = np.meshgrid(np.linspace(-0.02, 0.02, 21), np.linspace(-0.01, 0.01, 9),
+                             np.linspace(g.pad_z[0] - 0.01, g.finger_tip_z + 0.01, 25), indexing="ij")
+    block = np.c_[xs.ravel(), ys.ravel(), zs.ravel()]
+
+    def overlap(pts):
+        local = points_in_grasp_frames(pose, pts)
+        _, closing = gripper_regions(local, g, g.max_width)
+        near_min, near_max = contact_patches(local, closing)
+        return (pad_overlap(local, near_min, g)[0], pad_overlap(local, near_max, g)[0],
+                pads_overlap(local, closing, g)[0])
+
+    far = min(g.pad_z[1], g.finger_tip_z)  # the pad ends where the finger does
+    pad = far - g.pad_z[0]
+    lo, hi, ok = overlap(block)
+    assert np.isclose(lo, pad) and np.isclose(hi, pad) and ok
+    # cut the block by a plane: on the +x side only points within 3 mm of the fingertip remain
+    top = far - 0.003
+    cut = block[block[:, 2] >= g.pad_z[0] + (top - g.pad_z[0]) * (block[:, 0] + 0.02) / 0.04 - 1e-9]
+    lo, hi, ok = overlap(cut)
+    assert lo > 0.8 * pad and hi < 0.4 * pad and not ok  # 0.4: the default fraction
 
 
 def test_mrp_round_trip_is_canonical_and_sign_invariant():

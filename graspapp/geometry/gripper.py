@@ -132,3 +132,34 @@ def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, m
     if along:
         ok &= (on_pad & (z < mid)).any(1) & (on_pad & (z > mid)).any(1)
     return ok
+
+
+
+def contact_patches(local: np.ndarray, closing: np.ndarray, band: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+    """Masks (G, N) of the closing-region points within ``band`` of the object's extremes
+    along the closing axis: where the -x and the +x finger will touch it."""
+    x = local[..., 0]
+    xmin = np.where(closing, x, np.inf).min(1, keepdims=True)
+    xmax = np.where(closing, x, -np.inf).max(1, keepdims=True)
+    return closing & (x < xmin + band), closing & (x > xmax - band)
+
+
+def pad_overlap(local: np.ndarray, contact: np.ndarray, gripper: GripperSpec) -> np.ndarray:
+    """(G,) how much of one finger's pad the object covers along the approach (m): from the
+    shallowest point of that finger's contact patch (the (G, N) mask ``contact``, points in
+    grasp frames (G, N, 3)) to the pad's far end; 0 where the patch is empty. A finger
+    whose pad meets only the object's top edge with its very tip (a closing axis tilted
+    up on that side, or a grasp backed off from the support) pushes the object aside
+    instead of squeezing it."""
+    lo, hi = gripper.pad_z[0], min(gripper.pad_z[1], gripper.finger_tip_z)
+    shallowest = np.where(contact, local[..., 2], np.inf).min(1)
+    return np.clip(hi - np.maximum(shallowest, lo), 0.0, hi - lo)
+
+
+def pads_overlap(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, fraction: float = 0.4,
+                 band: float = 0.005) -> np.ndarray:
+    """(G,) whether the object covers at least ``fraction`` of each finger's pad length
+    (``pad_overlap`` of both contact patches)."""
+    need = fraction * (min(gripper.pad_z[1], gripper.finger_tip_z) - gripper.pad_z[0])
+    near_min, near_max = contact_patches(local, closing, band)
+    return (pad_overlap(local, near_min, gripper) >= need) & (pad_overlap(local, near_max, gripper) >= need)

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from graspapp.geometry.gripper import gripper_regions, pads_covered, points_in_grasp_frames
+from graspapp.geometry.gripper import gripper_regions, pads_covered, pads_overlap, points_in_grasp_frames
 from graspapp.geometry.se3 import make_pose, rot_z
 from graspapp.motion.collision import CollisionWorld, Mode
 from graspapp.motion.kinematics import Kinematics
@@ -142,7 +142,8 @@ class PickPlanner:
     def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
         """The grasp, backed off along its approach axis by up to ``max_backoff`` if the
         gripper would otherwise touch the workcell (fingertips into the support) and the
-        object still fills the finger pads there, or None."""
+        object still fills the finger pads there (``pads_covered``) and covers enough of
+        each (``pads_overlap``), or None."""
         cfg = self.cfg
         g = self.robot.gripper
         for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
@@ -150,7 +151,7 @@ class PickPlanner:
             if back > 0:
                 local = points_in_grasp_frames(T[None], object_points)
                 _, closing = gripper_regions(local, g, g.max_width)
-                if not pads_covered(local, closing, g, along=True)[0]:
+                if not (pads_covered(local, closing, g, along=True) & pads_overlap(local, closing, g))[0]:
                     return None
             T_pre = T @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
             if self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre):

@@ -4,7 +4,8 @@ grasps in the same frame). Chosen by name like generators.
 - ``analytic``: geometry of the cloud between the finger pads: the fingers and palm (and
   the volume they sweep on the approach) must be clear of points, the object must span
   both halves of the pads, each contact's surface must face its finger within the pads'
-  friction cone or be seen edge-on (``friction_cone``, on by default), surfaces facing the
+  friction cone or be seen edge-on (``friction_cone``, on by default), each finger's pad
+  must overlap its contact over ``pad_overlap`` of the pad's length, surfaces facing the
   fingers (antipodal) and grasps near the cloud's centroid (less torque on lift) score
   higher. Needs normals.
 - ``generator``: keep the generator's own scores (for backends that score themselves).
@@ -20,8 +21,8 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from graspapp.errors import InputError
-from graspapp.geometry.gripper import (contact_in_cone, grasp_centres, gripper_regions, pads_covered,
-                                       points_in_grasp_frames)
+from graspapp.geometry.gripper import (contact_in_cone, contact_patches, grasp_centres, gripper_regions,
+                                       pads_covered, pads_overlap, points_in_grasp_frames)
 from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, PointCloud
@@ -56,9 +57,9 @@ class AnalyticRanker(GraspRanker):
     default_threshold = 0.3
 
     def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005,
-                 friction_cone: bool = True):
+                 friction_cone: bool = True, pad_overlap: float = 0.4):
         self.gripper, self.fill_points, self.contact_band = gripper, fill_points, contact_band
-        self.friction_cone = friction_cone
+        self.friction_cone, self.pad_overlap = friction_cone, pad_overlap
 
     def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
         if cloud.frame != grasps.frame:
@@ -77,17 +78,16 @@ class AnalyticRanker(GraspRanker):
             body, closing = gripper_regions(local, g, g.max_width, swept=True)
             n_local = np.matmul(cloud.normals[None], grasps.poses[chunk, :3, :3])
             x, nx = local[..., 0], n_local[..., 0]
-            xmin = np.where(closing, x, np.inf).min(1, keepdims=True)
-            xmax = np.where(closing, x, -np.inf).max(1, keepdims=True)
-            near_min = closing & (x < xmin + self.contact_band)
-            near_max = closing & (x > xmax - self.contact_band)
+            near_min, near_max = contact_patches(local, closing, self.contact_band)
             n_near_min, n_near_max = np.maximum(near_min.sum(1), 1), np.maximum(near_max.sum(1), 1)
             # Surface facing the finger: its normal inside the friction cone about -x / +x.
             face_min = np.where(near_min, np.clip(-nx, 0, 1), 0).sum(1) / n_near_min
             face_max = np.where(near_max, np.clip(nx, 0, 1), 0).sum(1) / n_near_max
             antipodal = np.maximum(face_min, face_max) * 0.6 + np.minimum(face_min, face_max) * 0.4
             fill = np.clip(closing.sum(1) / self.fill_points, 0, 1)
-            mid = (np.where(np.isfinite(xmin[:, 0]), xmin[:, 0], 0) + np.where(np.isfinite(xmax[:, 0]), xmax[:, 0], 0)) / 2
+            xmin = np.where(closing, x, np.inf).min(1)
+            xmax = np.where(closing, x, -np.inf).max(1)
+            mid = (np.where(np.isfinite(xmin), xmin, 0) + np.where(np.isfinite(xmax), xmax, 0)) / 2
             centred = 1 - np.clip(np.abs(mid) / (g.max_width / 2), 0, 1)
             # Near the centroid (a proxy for the centre of mass): less torque on the pads.
             near = 1 - np.clip(np.linalg.norm(tcp[chunk] - centroid, axis=1) / radius, 0, 1)
@@ -95,6 +95,7 @@ class AnalyticRanker(GraspRanker):
             if self.friction_cone:  # each contact's mean normal, as the antipodal generator tests its own
                 usable &= contact_in_cone(-np.where(near_min, nx, 0).sum(1) / n_near_min, g.pad_friction)
                 usable &= contact_in_cone(np.where(near_max, nx, 0).sum(1) / n_near_max, g.pad_friction)
+            usable &= pads_overlap(local, closing, g, self.pad_overlap, self.contact_band)
             scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
         return grasps.with_scores(scores)
 
