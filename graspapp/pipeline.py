@@ -169,8 +169,11 @@ class Pipeline:
         t = time.perf_counter()
         world = self.to_world(generated, perc.T_world_cam)
         scored = self.ranker.score(perc.cloud_world, world)
-        rc = self.cfg.ranking
-        limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up)
+        rc, wc = self.cfg.ranking, self.robot.workcell
+        half = np.asarray(wc.support_size[:2]) / 2
+        limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up,
+                       support=(np.asarray(wc.support_xy) - half, np.asarray(wc.support_xy) + half, wc.support_top),
+                       backoff=self.cfg.planner.max_backoff)
                   if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
         kept, report = filter_grasps(scored, perc.cloud_world, self.gripper, threshold=self.threshold, **limits)
         ranked = kept.sorted()

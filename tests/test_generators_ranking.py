@@ -158,6 +158,16 @@ def test_analytic_ranker_friction_cone(cloud):
     assert (cone.score(turned, g).scores == 0).mean() > 0.8
 
 
+def test_analytic_ranker_min_spare(cloud):
+    """Grasps that fit the box keep their scores; asking for more spare opening than the
+    gripper's whole stroke leaves none."""
+    pc, _ = cloud
+    g = make_generator("antipodal", gripper=GRIPPER).generate(pc, 30, seed=0)
+    kept = make_ranker("analytic", gripper=GRIPPER).score(pc, g).scores > 0
+    assert kept.mean() >= 0.7, kept.mean()
+    assert (make_ranker("analytic", gripper=GRIPPER, min_spare=GRIPPER.max_width).score(pc, g).scores == 0).all()
+
+
 def test_filters_count_every_reason(cloud):
     pc, _ = cloud
     poses = np.tile(np.eye(4), (4, 1, 1))
@@ -165,6 +175,25 @@ def test_filters_count_every_reason(cloud):
     g = GraspSet(poses, np.array([0.04, 0.2, 0.04, 0.04]), np.array([0.1, 0.9, 0.9, 0.9]), pc.frame)
     kept, rep = filter_grasps(g, pc, GRIPPER, threshold=0.5, max_reach=2.0, min_height=0.0)
     assert rep.below_threshold == 1 and rep.too_wide == 1 and rep.outside_workspace == 2 and rep.kept == 0
+
+
+def test_support_filter_allows_what_backing_off_clears():
+    """A top-down grasp whose fingertips reach 1 cm into the support under the object is
+    dropped, unless the planner may back it off 2 cm; beside the support it is kept."""
+    top = 0.08
+    pose = np.eye(4)
+    pose[:3, :3] = np.diag([1.0, -1.0, -1.0])                    # approach straight down
+    pose[:3, 3] = [0.5, 0.0, top - 0.01 + GRIPPER.finger_tip_z]  # fingertips 1 cm below the top
+    beside = pose.copy()
+    beside[0, 3] = 2.0
+    g = GraspSet(np.stack([pose, beside]), np.full(2, 0.04), np.ones(2), "world")
+    cloud = PointCloud(np.array([[5.0, 5.0, 5.0]]), "world")
+    support = (np.array([0.41, -0.09]), np.array([0.59, 0.09]), top)
+    limits = dict(threshold=0.5, max_reach=5.0, min_height=0.0, support=support)
+    _, rep = filter_grasps(g, cloud, GRIPPER, **limits)
+    assert rep.into_support == 1 and rep.kept == 1
+    _, rep = filter_grasps(g, cloud, GRIPPER, **limits, backoff=0.02)
+    assert rep.into_support == 0 and rep.kept == 2
 
 
 def test_file_grasps_for_another_gripper_keep_their_centres(tmp_path, cloud):

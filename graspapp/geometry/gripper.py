@@ -77,6 +77,19 @@ def grasp_centres(poses: np.ndarray, gripper: GripperSpec) -> np.ndarray:
     return poses[:, :3, 3] + poses[:, :3, 2] * gripper.grasp_depth
 
 
+def gripper_corners(poses: np.ndarray, gripper: GripperSpec, open_width: float | None = None) -> np.ndarray:
+    """(N, K, 3) the corners of the finger boxes (opened to ``open_width``, default fully)
+    and of the palm box of each of the (N, 4, 4) grasps, in the poses' frame."""
+    w = gripper.max_width if open_width is None else open_width
+    t, fw = gripper.finger_thickness, gripper.finger_width / 2
+    fingers = [[x, y, z] for x in (-w / 2 - t, -w / 2, w / 2, w / 2 + t) for y in (-fw, fw)
+               for z in (gripper.finger_base_z, gripper.finger_tip_z)]
+    px, py, pz = gripper.palm_size
+    palm = [[x, y, z] for x in (-px / 2, px / 2) for y in (-py / 2, py / 2) for z in (0.0, pz)]
+    corners = np.array(fingers + palm)                                 # (K, 3) in the grasp frame
+    return np.matmul(corners[None], np.swapaxes(poses[:, :3, :3], 1, 2)) + poses[:, None, :3, 3]
+
+
 def points_in_grasp_frames(poses: np.ndarray, points: np.ndarray) -> np.ndarray:
     """(G, N, 3): the (N, 3) points in each of the (G, 4, 4) grasp frames."""
     R = poses[:, :3, :3]

@@ -5,9 +5,11 @@ grasps in the same frame). Chosen by name like generators.
   the volume they sweep on the approach) must be clear of points, the object must span
   both halves of the pads, each contact's surface must face its finger within the pads'
   friction cone or be seen edge-on (``friction_cone``, on by default), each finger's pad
-  must overlap its contact over ``pad_overlap`` of the pad's length, surfaces facing the
-  fingers (antipodal) and grasps near the cloud's centroid (less torque on lift) score
-  higher. Needs normals.
+  must overlap its contact over ``pad_overlap`` of the pad's length, the open fingers
+  must clear the observed object by ``min_spare`` in all (a grasp at the full stroke
+  jams the object between the fingers or lands a finger on its unseen side), surfaces
+  facing the fingers (antipodal) and grasps near the cloud's centroid (less torque on
+  lift) score higher. Needs normals.
 - ``generator``: keep the generator's own scores (for backends that score themselves).
 
 Example::
@@ -57,9 +59,10 @@ class AnalyticRanker(GraspRanker):
     default_threshold = 0.3
 
     def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005,
-                 friction_cone: bool = True, pad_overlap: float = 0.4):
+                 friction_cone: bool = True, pad_overlap: float = 0.4, min_spare: float = 0.006):
         self.gripper, self.fill_points, self.contact_band = gripper, fill_points, contact_band
         self.friction_cone, self.pad_overlap = friction_cone, pad_overlap
+        self.min_spare = min_spare  # m: the antipodal generator's own rule (2 mm each side, 2 mm under the stroke)
 
     def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
         if cloud.frame != grasps.frame:
@@ -96,6 +99,7 @@ class AnalyticRanker(GraspRanker):
                 usable &= contact_in_cone(-np.where(near_min, nx, 0).sum(1) / n_near_min, g.pad_friction)
                 usable &= contact_in_cone(np.where(near_max, nx, 0).sum(1) / n_near_max, g.pad_friction)
             usable &= pads_overlap(local, closing, g, self.pad_overlap, self.contact_band)
+            usable &= g.max_width - (xmax - xmin) >= self.min_spare
             scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
         return grasps.with_scores(scores)
 
