@@ -27,7 +27,7 @@ from graspapp.geometry.se3 import look_at, rot_z
 from graspapp.motion.collision import CollisionWorld, Mode
 from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.pick_planner import PickPlanner, PlannerConfig, PlanOutcome
-from graspapp.perception import PerceptionConfig, PerceptionResult, observation_to_cloud
+from graspapp.perception import PerceptionConfig, PerceptionResult, observation_to_cloud, support_columns
 from graspapp.ranking import FilterReport, filter_grasps, make_ranker
 from graspapp.ranking.rankers import REGISTRY as RANKERS, default_threshold
 from graspapp.registry import Registry
@@ -54,6 +54,9 @@ class RankingConfig:
     threshold: float | None = None  # None: the ranker's own (classifier 0.5, analytic 0.3)
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
+    # with the robot's frame known: fill the space under the observed object down to the
+    # support (perception.cloud.support_columns) for the gripper-volume checks and planning
+    fill_hidden: bool = True
     options: dict = field(default_factory=dict)  # per ranker, like generator.options
 
     def __post_init__(self):
@@ -99,6 +102,7 @@ class Proposal:
     ranked: GraspSet | None         # world frame, robot's gripper, filtered and sorted
     filters: FilterReport | None
     stages: list[StageResult]
+    hidden: np.ndarray | None = None  # (M, 3) world: where the object is assumed though unseen (support_columns)
 
     @property
     def failed(self) -> str | None:
@@ -168,19 +172,21 @@ class Pipeline:
 
         t = time.perf_counter()
         world = self.to_world(generated, perc.T_world_cam)
-        scored = self.ranker.score(perc.cloud_world, world)
         rc, wc = self.cfg.ranking, self.robot.workcell
+        hidden = support_columns(perc.cloud_world.points, wc.support_top) if robot_frame and rc.fill_hidden else None
+        scored = self.ranker.score(perc.cloud_world, world, hidden=hidden)
         half = np.asarray(wc.support_size[:2]) / 2
         limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up,
                        support=(np.asarray(wc.support_xy) - half, np.asarray(wc.support_xy) + half, wc.support_top),
                        backoff=self.cfg.planner.max_backoff)
                   if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
-        kept, report = filter_grasps(scored, perc.cloud_world, self.gripper, threshold=self.threshold, **limits)
+        checked = perc.cloud_world if hidden is None else PointCloud(np.r_[perc.cloud_world.points, hidden], "world")
+        kept, report = filter_grasps(scored, checked, self.gripper, threshold=self.threshold, **limits)
         ranked = kept.sorted()
         status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
         stages.append(StageResult("rank", status, time.perf_counter() - t,
                                   {"kept": len(ranked), **asdict(report)}))
-        return Proposal(perc, generated, ranked, report, stages)
+        return Proposal(perc, generated, ranked, report, stages, hidden)
 
     def to_world(self, grasps: GraspSet, T_world_cam: np.ndarray) -> GraspSet:
         """Generator output (camera or world frame, any registered gripper) -> world frame,
@@ -198,8 +204,10 @@ class Pipeline:
     # -- planning -------------------------------------------------------------------------
     def plan(self, q_now: np.ndarray, proposal: Proposal, place_position: np.ndarray, support_z: float,
              *, seed: int) -> PlanOutcome:
-        return self.planner.plan(q_now, proposal.ranked, proposal.perception.cloud_world.points, place_position,
-                                 support_z, seed=seed)
+        points = proposal.perception.cloud_world.points
+        if proposal.hidden is not None:
+            points = np.r_[points, proposal.hidden]
+        return self.planner.plan(q_now, proposal.ranked, points, place_position, support_z, seed=seed)
 
     def observation_configuration(self, target: np.ndarray, q_seed: np.ndarray, rng) -> np.ndarray | None:
         """Joint configuration whose camera looks at ``target`` (world) from the robot file's

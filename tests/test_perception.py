@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from graspapp.errors import InputError
-from graspapp.perception import PerceptionConfig, observation_to_cloud
+from graspapp.perception import PerceptionConfig, observation_to_cloud, support_columns
 from graspapp.types import Observation
 
 
@@ -31,6 +31,20 @@ def test_cloud_with_depth_noise_stays_within_a_few_mm(box_scene):
     noisy = Observation(depth_noise(obs.depth, np.random.default_rng(0)), obs.mask, obs.intrinsics, obs.T_world_cam)
     d = box_surface_distance(observation_to_cloud(noisy).cloud_world.points, half, centre)
     assert np.median(d) < 0.003
+
+
+def test_support_columns_fill_the_unseen_side_inside_the_box(box_scene):
+    """The camera sees the box's top and two sides; the columns under the top reach the
+    two hidden sides' lower halves and stay inside the box."""
+    obs, half, centre = box_scene
+    seen = observation_to_cloud(obs).cloud_world.points
+    cols = support_columns(seen, support_z=0.0)
+    q = np.abs(cols - centre) - half
+    assert len(cols) > len(seen) and q.max() < 0.004  # inside, up to the depth noise and the cell
+    far_low = lambda p: ((p[:, 0] > half[0] - 0.006) & (p[:, 2] < centre[2])).sum()
+    assert far_low(seen) == 0 and far_low(cols) > 10
+    assert cols[:, 2].min() >= 0.004 - 1e-9  # the clearance above the support
+    assert support_columns(np.zeros((0, 3)), 0.0).shape == (0, 3)
 
 
 def test_camera_and_world_clouds_agree(box_scene):

@@ -1,5 +1,5 @@
 """Perception: a masked depth image -> the object's point cloud (camera and world frames)."""
 
-from graspapp.perception.cloud import PerceptionConfig, PerceptionResult, observation_to_cloud
+from graspapp.perception.cloud import PerceptionConfig, PerceptionResult, observation_to_cloud, support_columns
 
-__all__ = ["PerceptionConfig", "PerceptionResult", "observation_to_cloud"]
+__all__ = ["PerceptionConfig", "PerceptionResult", "observation_to_cloud", "support_columns"]

@@ -114,6 +114,29 @@ def observation_to_cloud(obs: Observation, cfg: PerceptionConfig = PerceptionCon
                             T_world_cam=obs.T_world_cam, mask_pixels=n_mask, valid_pixels=n_valid)
 
 
+def support_columns(points: np.ndarray, support_z: float, cell: float = 0.005, clearance: float = 0.004) -> np.ndarray:
+    """(M, 3) points standing for the object's unseen part, for an object resting on a
+    support whose top is at ``support_z``: under the lowest observed point of each
+    ``cell``-sized xy cell, a column every ``cell`` metres down to ``clearance`` above the
+    support (world frame, z up; metres). The height-map assumption: what lies under the
+    visible surface of a resting object is object. It fills the hidden far side of a box
+    or a can, which a single view never sees, and cannot know overhangs (under a mug's
+    handle is filled too)."""
+    pts = np.asarray(points, float)
+    if len(pts) == 0:
+        return np.zeros((0, 3))
+    keys = np.floor(pts[:, :2] / cell).astype(np.int64)
+    order = np.lexsort((pts[:, 2], keys[:, 1], keys[:, 0]))
+    k = keys[order]
+    lowest = pts[order][np.r_[True, (k[1:] != k[:-1]).any(1)]]         # the lowest point of each cell
+    start = lowest[:, 2] - cell
+    n = np.clip(np.floor((start - support_z - clearance) / cell).astype(int) + 1, 0, None)
+    src = np.repeat(np.arange(len(lowest)), n)
+    out = lowest[src].copy()
+    out[:, 2] = start[src] - (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) * cell
+    return out
+
+
 def model_input_points(cloud: PointCloud, n: int, seed: int) -> np.ndarray:
     """``n`` points of ``cloud`` drawn at random (seeded; with repeats when it has fewer):
     the fixed-size input of the learned models. (n, 3) metres, the cloud's frame."""

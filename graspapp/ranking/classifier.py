@@ -34,7 +34,8 @@ class ClassifierRanker(GraspRanker):
         self.model_gripper = load_gripper(card["classifier"]["gripper"])
         self.num_points, self.batch, self.seed = num_points, batch, seed
 
-    def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
+    def score(self, cloud: PointCloud, grasps: GraspSet, hidden: np.ndarray | None = None) -> GraspSet:
+        """``hidden`` is not used: the classifier sees the observed cloud, as in training."""
         if cloud.frame != grasps.frame:
             raise InputError(f"cloud frame '{cloud.frame}' and grasp frame '{grasps.frame}' differ")
         if len(grasps) == 0:

@@ -1,8 +1,11 @@
-"""Rankers: ``score(cloud, grasps) -> GraspSet`` with new scores in [0, 1] (cloud and
-grasps in the same frame). Chosen by name like generators.
+"""Rankers: ``score(cloud, grasps, hidden=None) -> GraspSet`` with new scores in [0, 1]
+(cloud and grasps in the same frame). ``hidden``: (M, 3) points, same frame, where the
+object is assumed to be though unseen (``perception.cloud.support_columns``), for the
+rankers that check the gripper's volume. Chosen by name like generators.
 
 - ``analytic``: geometry of the cloud between the finger pads: the fingers and palm (and
-  the volume they sweep on the approach) must be clear of points, the object must span
+  the volume they sweep on the approach) must be clear of points, seen or ``hidden``, the
+  object must span
   both halves of the pads, each contact's surface must face its finger within the pads'
   friction cone or be seen edge-on (``friction_cone``, on by default), each finger's pad
   must overlap its contact over ``pad_overlap`` of the pad's length, the open fingers
@@ -37,7 +40,7 @@ class GraspRanker(ABC):
     default_threshold = 0.0  # scores below are dropped unless ranking.threshold says otherwise
 
     @abstractmethod
-    def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet: ...
+    def score(self, cloud: PointCloud, grasps: GraspSet, hidden: np.ndarray | None = None) -> GraspSet: ...
 
 
 register_ranker = REGISTRY.register
@@ -64,7 +67,7 @@ class AnalyticRanker(GraspRanker):
         self.friction_cone, self.pad_overlap = friction_cone, pad_overlap
         self.min_spare = min_spare  # m: the antipodal generator's own rule (2 mm each side, 2 mm under the stroke)
 
-    def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
+    def score(self, cloud: PointCloud, grasps: GraspSet, hidden: np.ndarray | None = None) -> GraspSet:
         if cloud.frame != grasps.frame:
             raise InputError(f"cloud frame '{cloud.frame}' and grasp frame '{grasps.frame}' differ")
         if cloud.normals is None:
@@ -76,11 +79,14 @@ class AnalyticRanker(GraspRanker):
         centroid = cloud.centroid
         radius = max(float(np.linalg.norm(cloud.points - centroid, axis=1).max()), 1e-3)
         tcp = grasp_centres(grasps.poses, g)
+        seen = len(cloud)
+        points = cloud.points if hidden is None else np.r_[cloud.points, np.asarray(hidden, float).reshape(-1, 3)]
         for chunk in np.array_split(np.arange(len(grasps)), max(1, len(grasps) // 128)):
-            local = points_in_grasp_frames(grasps.poses[chunk], cloud.points)
-            body, closing = gripper_regions(local, g, g.max_width, swept=True)
+            every = points_in_grasp_frames(grasps.poses[chunk], points)     # seen, then hidden points
+            body, closing_every = gripper_regions(every, g, g.max_width, swept=True)
+            local, closing = every[:, :seen], closing_every[:, :seen]
             n_local = np.matmul(cloud.normals[None], grasps.poses[chunk, :3, :3])
-            x, nx = local[..., 0], n_local[..., 0]
+            nx = n_local[..., 0]
             near_min, near_max = contact_patches(local, closing, self.contact_band)
             n_near_min, n_near_max = np.maximum(near_min.sum(1), 1), np.maximum(near_max.sum(1), 1)
             # Surface facing the finger: its normal inside the friction cone about -x / +x.
@@ -88,8 +94,8 @@ class AnalyticRanker(GraspRanker):
             face_max = np.where(near_max, np.clip(nx, 0, 1), 0).sum(1) / n_near_max
             antipodal = np.maximum(face_min, face_max) * 0.6 + np.minimum(face_min, face_max) * 0.4
             fill = np.clip(closing.sum(1) / self.fill_points, 0, 1)
-            xmin = np.where(closing, x, np.inf).min(1)
-            xmax = np.where(closing, x, -np.inf).max(1)
+            xmin = np.where(closing_every, every[..., 0], np.inf).min(1)
+            xmax = np.where(closing_every, every[..., 0], -np.inf).max(1)
             mid = (np.where(np.isfinite(xmin), xmin, 0) + np.where(np.isfinite(xmax), xmax, 0)) / 2
             centred = 1 - np.clip(np.abs(mid) / (g.max_width / 2), 0, 1)
             # Near the centroid (a proxy for the centre of mass): less torque on the pads.
@@ -98,7 +104,7 @@ class AnalyticRanker(GraspRanker):
             if self.friction_cone:  # each contact's mean normal, as the antipodal generator tests its own
                 usable &= contact_in_cone(-np.where(near_min, nx, 0).sum(1) / n_near_min, g.pad_friction)
                 usable &= contact_in_cone(np.where(near_max, nx, 0).sum(1) / n_near_max, g.pad_friction)
-            usable &= pads_overlap(local, closing, g, self.pad_overlap, self.contact_band)
+            usable &= pads_overlap(every, closing_every, g, self.pad_overlap, self.contact_band)
             usable &= g.max_width - (xmax - xmin) >= self.min_spare
             scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
         return grasps.with_scores(scores)
@@ -111,6 +117,6 @@ class GeneratorScoreRanker(GraspRanker):
     def __init__(self, gripper: GripperSpec):
         self.gripper = gripper
 
-    def score(self, cloud: PointCloud, grasps: GraspSet) -> GraspSet:
+    def score(self, cloud: PointCloud, grasps: GraspSet, hidden: np.ndarray | None = None) -> GraspSet:
         return grasps
 
