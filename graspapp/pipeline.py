@@ -42,10 +42,15 @@ class GeneratorConfig:
     # per backend: {"graspldm": {"sampler": "ddim"}, "file": {"path": "g.npz"}}; the chosen
     # backend takes its own table over its defaults (`graspapp list generators`)
     options: dict = field(default_factory=dict)
+    # when none of a batch's grasps passes ranking and planning, ask again (the next seed),
+    # up to this many batches of num_grasps in all (a pick; `graspapp grasp` takes one batch)
+    batches: int = 1
 
     def __post_init__(self):
         if not 1 <= self.num_grasps <= 10_000:
             raise ConfigError(f"generator.num_grasps must be 1-10000, got {self.num_grasps}")
+        if not 1 <= self.batches <= 100:
+            raise ConfigError(f"generator.batches must be 1-100, got {self.batches}")
 
 
 @dataclass(frozen=True)

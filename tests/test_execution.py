@@ -188,3 +188,44 @@ def test_gripper_commands_are_checked():
         g.grasp(0.0, force=500.0)
     with pytest.raises(SafetyError, match="width 0.2"):
         g.move(0.2)
+
+
+def test_a_new_batch_of_grasps_when_none_can_be_planned():
+    """propose_and_plan asks the generator again, with the next seed, while a batch yields
+    no plan, up to generator.batches; it stops at the first plan and at failures a new
+    batch cannot mend."""
+    from types import SimpleNamespace
+
+    from graspapp.execution.pick import propose_and_plan
+    from graspapp.motion.pick_planner import PlanOutcome
+    from graspapp.pipeline import Proposal
+    from graspapp.types import GraspSet, StageResult
+
+    class FakePipe:
+        def __init__(self, batches, plannable_seed, first_failure="none above threshold"):
+            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches))
+            self.robot = SimpleNamespace(workcell=SimpleNamespace(place_position=np.zeros(3), support_top=0.0))
+            self.plannable_seed, self.first_failure, self.seeds = plannable_seed, first_failure, []
+
+        def propose(self, obs, *, seed):
+            self.seeds.append(seed)
+            grasps = GraspSet(np.eye(4)[None], np.full(1, 0.04), np.ones(1), "world")
+            if seed == 10:  # the first batch: nothing passes the ranking
+                return Proposal(None, grasps, GraspSet.empty("world"), None, [StageResult("rank", self.first_failure, 0.0)])
+            return Proposal(None, grasps, grasps, None, [StageResult("rank", "ok", 0.0)])
+
+        def plan(self, q, proposal, place, support, *, seed):
+            ok = self.seeds[-1] == self.plannable_seed
+            return PlanOutcome(plan() if ok else None, tried=1, failures={} if ok else {"no IK": 1})
+
+    hw = fake()
+    for batches, plannable, expect_seeds, expect_failure in ((4, 12, [10, 11, 12], None),
+                                                             (2, 12, [10, 11], "no IK"),
+                                                             (1, 11, [10], "none above threshold")):
+        pipe, stages, record = FakePipe(batches, plannable), [], {}
+        _, got, failed = propose_and_plan(pipe, hw, None, seed=10, stages=stages, record=record)
+        assert pipe.seeds == expect_seeds and failed == expect_failure and (got is None) == (failed is not None)
+        assert record["batches"] == len(expect_seeds)
+    pipe = FakePipe(4, 12, first_failure="object not visible")  # no new batch mends that
+    assert propose_and_plan(pipe, hw, None, seed=10, stages=[], record={})[2] == "object not visible"
+    assert pipe.seeds == [10]

@@ -73,31 +73,43 @@ def move_to_observe(pipe, hw: RobotHardware, rng, seed: int) -> StageResult | No
     return None if moved.ok else replace(moved, seconds=time.perf_counter() - t)
 
 
+# failures a new batch of grasps may mend (the generator asked again with the next seed)
+RESAMPLE = ("no grasps", "none above threshold", "no IK", "no collision-free plan")
+
+
 def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, stages: list, record: dict,
                      out_dir: Path | None = None, tag: str = ""):
-    """Perceive, generate, rank, then plan from the joints read now: the stages go to
-    ``stages``, ``observation_to_plan_s`` and ``chosen_grasp`` to ``record``, and with
-    ``out_dir`` the camera view with the ranked and the chosen grasps to ``<tag>_view.png``.
-    Returns (proposal, plan or None, failure reason or None)."""
+    """Perceive, generate, rank, then plan from the joints read now; while none of a
+    batch's grasps can be planned, again with the generator's next seed, up to
+    ``generator.batches`` batches. The stages go to ``stages`` (every batch's),
+    ``observation_to_plan_s``, ``batches`` and ``chosen_grasp`` to ``record``, and with
+    ``out_dir`` the camera view with the last batch's ranked and the chosen grasps to
+    ``<tag>_view.png``. Returns (proposal, plan or None, failure reason or None)."""
     t_obs = time.perf_counter()
-    proposal = pipe.propose(obs, seed=seed)
-    stages.extend(proposal.stages)
-    if proposal.failed:
-        if out_dir is not None:
-            save_rgb(out_dir / f"{tag}_view.png", obs.rgb)
-        return proposal, None, proposal.failed
-    t = time.perf_counter()
     wc = pipe.robot.workcell
-    outcome = pipe.plan(hw.arm.read_joints(), proposal, wc.place_position, wc.support_top, seed=seed)
-    plan, ranked = outcome.plan, proposal.ranked
-    stages.append(StageResult("plan", "ok" if plan else outcome.reason, time.perf_counter() - t,
-                              {"tried": outcome.tried, "failures": outcome.failures}))
-    record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
+    for batch in range(pipe.cfg.generator.batches):
+        plan = None
+        proposal = pipe.propose(obs, seed=seed + batch)
+        stages.extend(proposal.stages)
+        failed = proposal.failed
+        if not failed:
+            t = time.perf_counter()
+            outcome = pipe.plan(hw.arm.read_joints(), proposal, wc.place_position, wc.support_top, seed=seed)
+            plan, failed = outcome.plan, None if outcome.plan else outcome.reason
+            stages.append(StageResult("plan", failed or "ok", time.perf_counter() - t,
+                                      {"tried": outcome.tried, "failures": outcome.failures}))
+            record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
+        if failed not in RESAMPLE:
+            break
+    record["batches"] = batch + 1
     if out_dir is not None:
-        save_rgb(out_dir / f"{tag}_view.png", draw_grasps(obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam), ranked,
-                                                          pipe.gripper, chosen=plan.grasp_index if plan else None))
+        view = obs.rgb if proposal.ranked is None else draw_grasps(
+            obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam), proposal.ranked, pipe.gripper,
+            chosen=plan.grasp_index if plan else None)
+        save_rgb(out_dir / f"{tag}_view.png", view)
     if plan is None:
-        return proposal, None, outcome.reason
+        return proposal, None, failed
+    ranked = proposal.ranked
     record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(ranked.scores[plan.grasp_index]), 4),
                               "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
                               "frame": "world", "convention": "acronym"}
