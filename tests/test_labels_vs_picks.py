@@ -9,9 +9,11 @@ from graspapp.evaluation import labels_vs_picks
 def test_labels_vs_picks_executes_positive_grasps(tmp_path):
     generate(DataPreset(families=("small_box", "food_can"), objects_per_family=1, candidates_per_object=120,
                         test_fraction=1.0), tmp_path)
-    s = labels_vs_picks(tmp_path, "fr3", objects=None, poses=1, grasps=20)
-    assert s["objects"] == 2 and sum(len(r["attempts"]) for r in s["per_object"]) == 2
-    assert s["executed"] >= 1, s["outcomes"]              # a positive grasp of a small box is reachable
+    s = labels_vs_picks(tmp_path, "fr3", objects=None, poses=2, grasps=20)
+    assert s["objects"] == 2 and sum(len(r["attempts"]) for r in s["per_object"]) == 4
+    # a positive grasp of the small box is reachable in one of its two resting poses (in the
+    # other, every one would need backing off until a pad is left on the box's edge)
+    assert s["executed"] >= 1, s["outcomes"]
     assert set(s["outcomes"]) <= {"success", "unreachable", "object unstable on support", "missed grasp",
                                   "slipped during lift", "dropped during transfer", "missed bin", "safety stop",
                                   "collision during execution"}
