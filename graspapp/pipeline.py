@@ -44,7 +44,7 @@ class GeneratorConfig:
     options: dict = field(default_factory=dict)
     # when none of a batch's grasps passes ranking and planning, ask again (the next seed),
     # up to this many batches of num_grasps in all (a pick; `graspapp grasp` takes one batch)
-    batches: int = 4
+    batches: int = 8
 
     def __post_init__(self):
         if not 1 <= self.num_grasps <= 10_000:

@@ -77,10 +77,10 @@ def grasp_centres(poses: np.ndarray, gripper: GripperSpec) -> np.ndarray:
     return poses[:, :3, 3] + poses[:, :3, 2] * gripper.grasp_depth
 
 
-def gripper_corners(poses: np.ndarray, gripper: GripperSpec, open_width: float | None = None) -> np.ndarray:
-    """(N, K, 3) the corners of the finger boxes (opened to ``open_width``, default fully)
-    and of the palm box of each of the (N, 4, 4) grasps, in the poses' frame."""
-    w = gripper.max_width if open_width is None else open_width
+def gripper_corners(poses: np.ndarray, gripper: GripperSpec) -> np.ndarray:
+    """(N, K, 3) the corners of the finger boxes (fully open) and of the palm box of each
+    of the (N, 4, 4) grasps, in the poses' frame."""
+    w = gripper.max_width
     t, fw = gripper.finger_thickness, gripper.finger_width / 2
     fingers = [[x, y, z] for x in (-w / 2 - t, -w / 2, w / 2, w / 2 + t) for y in (-fw, fw)
                for z in (gripper.finger_base_z, gripper.finger_tip_z)]
@@ -145,7 +145,6 @@ def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, m
     if along:
         ok &= (on_pad & (z < mid)).any(1) & (on_pad & (z > mid)).any(1)
     return ok
-
 
 
 def contact_patches(local: np.ndarray, closing: np.ndarray, band: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
