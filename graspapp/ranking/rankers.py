@@ -5,14 +5,13 @@ rankers that check the gripper's volume. Chosen by name like generators.
 
 - ``analytic``: geometry of the cloud between the finger pads: the fingers and palm (and
   the volume they sweep on the approach) must be clear of points, seen or ``hidden``, the
-  object must span
-  both halves of the pads, each contact's surface must face its finger within the pads'
-  friction cone or be seen edge-on (``friction_cone``, on by default), each finger's pad
-  must overlap its contact over ``pad_overlap`` of the pad's length, the open fingers
-  must clear the observed object by ``min_spare`` in all (a grasp at the full stroke
-  jams the object between the fingers or lands a finger on its unseen side), surfaces
-  facing the fingers (antipodal) and grasps near the cloud's centroid (less torque on
-  lift) score higher. Needs normals.
+  object must span both halves of the pads, each contact's surface must face its finger
+  within the pads' friction cone or be seen edge-on (``friction_cone``, on by default),
+  each finger's pad must overlap its contact over ``pad_overlap`` of the pad's length, the
+  open fingers must clear the object (seen or hidden) by ``min_spare`` in all (a grasp at
+  the full stroke jams the object between the fingers or lands a finger on its unseen
+  side); surfaces facing the fingers (antipodal) and grasps near the cloud's centroid
+  (less torque on lift) score higher. Needs normals.
 - ``generator``: keep the generator's own scores (for backends that score themselves).
 
 Example::
