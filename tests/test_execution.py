@@ -204,6 +204,7 @@ def test_a_new_batch_of_grasps_when_none_can_be_planned():
     class FakePipe:
         def __init__(self, batches, plannable_seed, first_failure="none above threshold"):
             self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches))
+            self.generator = SimpleNamespace(seeded=True)
             self.robot = SimpleNamespace(workcell=SimpleNamespace(place_position=np.zeros(3), support_top=0.0))
             self.plannable_seed, self.first_failure, self.seeds = plannable_seed, first_failure, []
 
@@ -228,4 +229,8 @@ def test_a_new_batch_of_grasps_when_none_can_be_planned():
         assert record["batches"] == len(expect_seeds)
     pipe = FakePipe(4, 12, first_failure="object not visible")  # no new batch mends that
     assert propose_and_plan(pipe, hw, None, seed=10, stages=[], record={})[2] == "object not visible"
+    assert pipe.seeds == [10]
+    pipe = FakePipe(4, 12)
+    pipe.generator.seeded = False  # e.g. grasps from a file: asking again repeats them
+    assert propose_and_plan(pipe, hw, None, seed=10, stages=[], record={})[2] == "none above threshold"
     assert pipe.seeds == [10]

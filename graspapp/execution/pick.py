@@ -81,13 +81,14 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
                      out_dir: Path | None = None, tag: str = ""):
     """Perceive, generate, rank, then plan from the joints read now; while none of a
     batch's grasps can be planned, again with the generator's next seed, up to
-    ``generator.batches`` batches. The stages go to ``stages`` (every batch's),
+    ``generator.batches`` batches (one for generators whose grasps do not depend on the
+    seed). The stages go to ``stages`` (every batch's),
     ``observation_to_plan_s``, ``batches`` and ``chosen_grasp`` to ``record``, and with
     ``out_dir`` the camera view with the last batch's ranked and the chosen grasps to
     ``<tag>_view.png``. Returns (proposal, plan or None, failure reason or None)."""
     t_obs = time.perf_counter()
     wc = pipe.robot.workcell
-    for batch in range(pipe.cfg.generator.batches):
+    for batch in range(pipe.cfg.generator.batches if pipe.generator.seeded else 1):
         plan = None
         proposal = pipe.propose(obs, seed=seed + batch)
         stages.extend(proposal.stages)

@@ -30,6 +30,7 @@ REGISTRY: Registry["GraspGenerator"] = Registry("generator", builtins=("graspapp
 class GraspGenerator(ABC):
     name: str = "?"
     deterministic: bool = True  # same cloud + seed -> same grasps
+    seeded: bool = True  # another seed draws other grasps (a pick may ask again: generator.batches)
     slow_first_call: bool = False  # the first call loads or compiles something (Pipeline.warm_up runs it)
 
     @abstractmethod

@@ -59,6 +59,7 @@ def read_grasp_npz(path: str | Path, gripper: GripperSpec) -> GraspSet:
 @register_generator("file")
 class FileGenerator(GraspGenerator):
     name = "file"
+    seeded = False  # the same grasps for every seed
 
     def __init__(self, gripper: GripperSpec, path: str | None = None):
         if not path:
@@ -77,6 +78,7 @@ class FileGenerator(GraspGenerator):
 class ExternalGenerator(GraspGenerator):
     name = "external"
     deterministic = False  # whatever the program does
+    seeded = False  # asked once per pick: many models ignore the seed, and each call may take seconds
 
     def __init__(self, gripper: GripperSpec, command: str | None = None, timeout: float = 120.0):
         if not command or "{input}" not in command or "{output}" not in command:
