@@ -98,6 +98,11 @@ def backend_options(registry: Registry, table: dict, chosen: str, where: str) ->
     return table.get(chosen, {})
 
 
+def with_hidden(points: np.ndarray, hidden: np.ndarray | None) -> np.ndarray:
+    """(N + M, 3): the observed points, then the hidden ones (none: the observed)."""
+    return points if hidden is None else np.r_[points, hidden]
+
+
 @dataclass(frozen=True)
 class Proposal:
     """Everything between the observation and planning, with per-stage results."""
@@ -108,6 +113,11 @@ class Proposal:
     filters: FilterReport | None
     stages: list[StageResult]
     hidden: np.ndarray | None = None  # (M, 3) world: where the object is assumed though unseen (support_columns)
+
+    @property
+    def object_points(self) -> np.ndarray:
+        """(N, 3) world: the observed cloud, then the ``hidden`` points."""
+        return with_hidden(self.perception.cloud_world.points, self.hidden)
 
     @property
     def failed(self) -> str | None:
@@ -180,12 +190,10 @@ class Pipeline:
         rc, wc = self.cfg.ranking, self.robot.workcell
         hidden = support_columns(perc.cloud_world.points, wc.support_top) if robot_frame and rc.fill_hidden else None
         scored = self.ranker.score(perc.cloud_world, world, hidden=hidden)
-        half = np.asarray(wc.support_size[:2]) / 2
         limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up,
-                       support=(np.asarray(wc.support_xy) - half, np.asarray(wc.support_xy) + half, wc.support_top),
-                       backoff=self.cfg.planner.max_backoff)
+                       support=wc.support_bounds, backoff=self.cfg.planner.max_backoff)
                   if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
-        checked = perc.cloud_world if hidden is None else PointCloud(np.r_[perc.cloud_world.points, hidden], "world")
+        checked = PointCloud(with_hidden(perc.cloud_world.points, hidden), "world")
         kept, report = filter_grasps(scored, checked, self.gripper, threshold=self.threshold, **limits)
         ranked = kept.sorted()
         status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
@@ -209,10 +217,7 @@ class Pipeline:
     # -- planning -------------------------------------------------------------------------
     def plan(self, q_now: np.ndarray, proposal: Proposal, place_position: np.ndarray, support_z: float,
              *, seed: int) -> PlanOutcome:
-        points = proposal.perception.cloud_world.points
-        if proposal.hidden is not None:
-            points = np.r_[points, proposal.hidden]
-        return self.planner.plan(q_now, proposal.ranked, points, place_position, support_z, seed=seed)
+        return self.planner.plan(q_now, proposal.ranked, proposal.object_points, place_position, support_z, seed=seed)
 
     def observation_configuration(self, target: np.ndarray, q_seed: np.ndarray, rng) -> np.ndarray | None:
         """Joint configuration whose camera looks at ``target`` (world) from the robot file's

@@ -94,6 +94,12 @@ class WorkcellSpec:
         return float(self.support_size[2])
 
     @property
+    def support_bounds(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """The support's (2,) lower and upper xy corners and its top z (m, robot base frame)."""
+        half = np.asarray(self.support_size[:2]) / 2
+        return np.asarray(self.support_xy) - half, np.asarray(self.support_xy) + half, self.support_top
+
+    @property
     def support_center(self) -> np.ndarray:
         """The centre of the support's top face (m, robot base frame)."""
         return np.array([*self.support_xy, self.support_top])

@@ -82,10 +82,10 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
     """Perceive, generate, rank, then plan from the joints read now; while none of a
     batch's grasps can be planned, again with the generator's next seed, up to
     ``generator.batches`` batches (one for generators whose grasps do not depend on the
-    seed). The stages go to ``stages`` (every batch's),
-    ``observation_to_plan_s``, ``batches`` and ``chosen_grasp`` to ``record``, and with
-    ``out_dir`` the camera view with the last batch's ranked and the chosen grasps to
-    ``<tag>_view.png``. Returns (proposal, plan or None, failure reason or None)."""
+    seed). Every batch's stages go to ``stages``; ``observation_to_plan_s``, ``batches``
+    and ``chosen_grasp`` to ``record``; with ``out_dir``, the camera view with the last
+    batch's ranked and the chosen grasps to ``<tag>_view.png``. Returns (proposal, plan or
+    None, failure reason or None)."""
     t_obs = time.perf_counter()
     wc = pipe.robot.workcell
     for batch in range(pipe.cfg.generator.batches if pipe.generator.seeded else 1):
