@@ -59,7 +59,6 @@ class RankingConfig:
     threshold: float | None = None  # None: the ranker's own (classifier 0.5, analytic 0.3)
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
-    max_closing_tilt: float = 1.0  # |z component| of the closing axis (world frame); 1: any
     # with the robot's frame known: fill the space under the observed object down to the
     # support (perception.cloud.support_columns) for the gripper-volume checks and planning
     fill_hidden: bool = True
@@ -70,8 +69,6 @@ class RankingConfig:
             raise ConfigError(f"ranking.threshold must be in [0, 1] (scores are), got {self.threshold}")
         if not -1.0 <= self.max_approach_up <= 1.0:
             raise ConfigError(f"ranking.max_approach_up is a z component in [-1, 1], got {self.max_approach_up}")
-        if not 0.0 <= self.max_closing_tilt <= 1.0:
-            raise ConfigError(f"ranking.max_closing_tilt is a |z component| in [0, 1], got {self.max_closing_tilt}")
 
 
 @dataclass(frozen=True)
@@ -194,7 +191,7 @@ class Pipeline:
         hidden = support_columns(perc.cloud_world.points, wc.support_top) if robot_frame and rc.fill_hidden else None
         scored = self.ranker.score(perc.cloud_world, world, hidden=hidden)
         limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up,
-                       max_closing_tilt=rc.max_closing_tilt, support=wc.support_bounds, backoff=self.cfg.planner.max_backoff)
+                       support=wc.support_bounds, backoff=self.cfg.planner.max_backoff)
                   if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
         checked = PointCloud(with_hidden(perc.cloud_world.points, hidden), "world")
         kept, report = filter_grasps(scored, checked, self.gripper, threshold=self.threshold, **limits)

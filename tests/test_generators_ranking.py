@@ -177,27 +177,6 @@ def test_filters_count_every_reason(cloud):
     assert rep.below_threshold == 1 and rep.too_wide == 1 and rep.outside_workspace == 2 and rep.kept == 0
 
 
-def test_tilt_filter_keeps_level_closing_axes():
-    """Top-down grasps whose closing axis leaves the horizontal by 0, 10 and 30 deg: a
-    limit of 0.2 (|z component|, about 11.5 deg) drops only the last."""
-    poses = []
-    for deg in (0.0, 10.0, -30.0):
-        a = np.radians(deg)
-        x = np.array([np.cos(a), 0.0, np.sin(a)])         # closing axis
-        z = np.array([0.0, 0.0, -1.0]) - x * (-x[2])       # approach down, orthogonal to x
-        z /= np.linalg.norm(z)
-        T = np.eye(4)
-        T[:3, :3] = np.c_[x, np.cross(z, x), z]
-        T[:3, 3] = [0.5, 0.0, 0.3]
-        poses.append(T)
-    g = GraspSet(np.stack(poses), np.full(3, 0.04), np.ones(3), "world")
-    cloud = PointCloud(np.array([[5.0, 5.0, 5.0]]), "world")
-    limits = dict(threshold=0.5, max_reach=5.0, min_height=0.0)
-    kept, rep = filter_grasps(g, cloud, GRIPPER, **limits, max_closing_tilt=0.2)
-    assert rep.tilted == 1 and rep.kept == 2 and np.allclose(np.abs(kept.poses[:, 2, 0]), [0, np.sin(np.radians(10))])
-    assert filter_grasps(g, cloud, GRIPPER, **limits)[1].tilted == 0
-
-
 def test_support_filter_allows_what_backing_off_clears():
     """A top-down grasp whose fingertips reach 1 cm into the support under the object is
     dropped, unless the planner may back it off 2 cm; beside the support it is kept."""

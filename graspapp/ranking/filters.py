@@ -28,7 +28,6 @@ class FilterReport:
     too_wide: int
     outside_workspace: int
     from_below: int
-    tilted: int
     into_support: int
     in_collision_with_cloud: int
     kept: int
@@ -36,27 +35,24 @@ class FilterReport:
 
 def filter_grasps(grasps: GraspSet, cloud: PointCloud, gripper: GripperSpec, *, threshold: float,
                   max_reach: float, min_height: float, max_approach_up: float = 0.2,
-                  max_closing_tilt: float = 1.0, support: tuple[np.ndarray, np.ndarray, float] | None = None,
+                  support: tuple[np.ndarray, np.ndarray, float] | None = None,
                   backoff: float = 0.0) -> tuple[GraspSet, FilterReport]:
     """Keep grasps with score >= threshold, width within the gripper, grasp centre within
     ``max_reach`` of the base and above ``min_height`` (m), approach not pointing upwards by
-    more than ``max_approach_up`` (z component), the closing axis within ``max_closing_tilt``
-    of level (|z component|: a finger that meets the object first pushes a tilted one into
-    the support, or off it, instead of sliding it to the other finger), the open gripper clear of the ``support``
+    more than ``max_approach_up`` (z component), the open gripper clear of the ``support``
     under the object (its (2,) xy lower and upper corners and its top z: no gripper corner
     over it below its top, after backing the grasp off by up to ``backoff`` m along its
     approach as the planner may), and no cloud point inside the open gripper or the volume
     it sweeps on its straight approach."""
     n = len(grasps)
     if n == 0:
-        return grasps, FilterReport(0, 0, 0, 0, 0, 0, 0, 0, 0)
+        return grasps, FilterReport(0, 0, 0, 0, 0, 0, 0, 0)
     keep = np.ones(n, bool)
     above = grasps.scores >= threshold
     wide = grasps.widths > gripper.max_width
     c = grasp_centres(grasps.poses, gripper)
     outside = (np.linalg.norm(c, axis=1) > max_reach) | (c[:, 2] < min_height)
     below = grasps.poses[:, 2, 2] > max_approach_up
-    tilted = np.abs(grasps.poses[:, 2, 0]) > max_closing_tilt
     into_support = np.zeros(n, bool)
     if support is not None:
         lo, hi, top = support
@@ -65,14 +61,14 @@ def filter_grasps(grasps: GraspSet, cloud: PointCloud, gripper: GripperSpec, *, 
         lift = backoff * np.clip(-grasps.poses[:, 2, 2], 0, 1)          # what backing off raises the gripper
         into_support = (over & (corners[..., 2] + lift[:, None] < top)).any(1)
     collide = np.zeros(n, bool)
-    todo = np.flatnonzero(above & ~wide & ~outside & ~below & ~tilted & ~into_support)
+    todo = np.flatnonzero(above & ~wide & ~outside & ~below & ~into_support)
     for chunk in np.array_split(todo, max(1, len(todo) // 128)):
         if len(chunk):
             body, _ = gripper_regions(points_in_grasp_frames(grasps.poses[chunk], cloud.points), gripper,
                                       gripper.max_width, swept=True)
             collide[chunk] = body.sum(1) > 0
     counts = []
-    for m in (~above, wide, outside, below, tilted, into_support, collide):
+    for m in (~above, wide, outside, below, into_support, collide):
         counts.append(int((keep & m).sum()))
         keep &= ~m
     return grasps.select(np.flatnonzero(keep)), FilterReport(n, *counts, int(keep.sum()))
