@@ -28,7 +28,7 @@ from graspapp.motion.collision import CollisionWorld, Mode
 from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.pick_planner import PickPlanner, PlannerConfig, PlanOutcome
 from graspapp.perception import PerceptionConfig, PerceptionResult, observation_to_cloud, support_columns
-from graspapp.ranking import FilterReport, filter_grasps, make_ranker
+from graspapp.ranking import FilterReport, filter_grasps, level_first, make_ranker
 from graspapp.ranking.rankers import REGISTRY as RANKERS, default_threshold
 from graspapp.registry import Registry
 from graspapp.robots import load_gripper, load_robot
@@ -59,6 +59,9 @@ class RankingConfig:
     threshold: float | None = None  # None: the ranker's own (classifier 0.5, analytic 0.3)
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
+    # |z component| of the closing axis (world frame) within which grasps are tried first
+    # (ranking.filters.level_first); 1: score order alone
+    level_first: float = 1.0
     # with the robot's frame known: fill the space under the observed object down to the
     # support (perception.cloud.support_columns) for the gripper-volume checks and planning
     fill_hidden: bool = True
@@ -69,6 +72,8 @@ class RankingConfig:
             raise ConfigError(f"ranking.threshold must be in [0, 1] (scores are), got {self.threshold}")
         if not -1.0 <= self.max_approach_up <= 1.0:
             raise ConfigError(f"ranking.max_approach_up is a z component in [-1, 1], got {self.max_approach_up}")
+        if not 0.0 <= self.level_first <= 1.0:
+            raise ConfigError(f"ranking.level_first is a |z component| in [0, 1], got {self.level_first}")
 
 
 @dataclass(frozen=True)
@@ -195,7 +200,7 @@ class Pipeline:
                   if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
         checked = PointCloud(with_hidden(perc.cloud_world.points, hidden), "world")
         kept, report = filter_grasps(scored, checked, self.gripper, threshold=self.threshold, **limits)
-        ranked = kept.sorted()
+        ranked = level_first(kept, rc.level_first) if robot_frame else kept.sorted()
         status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
         stages.append(StageResult("rank", status, time.perf_counter() - t,
                                   {"kept": len(ranked), **asdict(report)}))

@@ -8,7 +8,7 @@ import pytest
 from graspapp.errors import GraspAppError, InputError, UnknownNameError
 from graspapp.generators import GraspGenerator, list_generators, make_generator, register_generator
 from graspapp.perception import observation_to_cloud
-from graspapp.ranking import filter_grasps, list_rankers, make_ranker
+from graspapp.ranking import filter_grasps, level_first, list_rankers, make_ranker
 from graspapp.robots import load_gripper
 from graspapp.types import GraspSet, PointCloud
 
@@ -175,6 +175,23 @@ def test_filters_count_every_reason(cloud):
     g = GraspSet(poses, np.array([0.04, 0.2, 0.04, 0.04]), np.array([0.1, 0.9, 0.9, 0.9]), pc.frame)
     kept, rep = filter_grasps(g, pc, GRIPPER, threshold=0.5, max_reach=2.0, min_height=0.0)
     assert rep.below_threshold == 1 and rep.too_wide == 1 and rep.outside_workspace == 2 and rep.kept == 0
+
+
+def test_level_closing_axes_are_tried_first():
+    """Top-down grasps whose closing axis leaves the horizontal by 30, 0 and 10 deg, the
+    tilted one scored highest: with a limit of 0.2 (|z component|, about 11.5 deg) the two
+    level ones come first, by score; with 1 the order is the scores'."""
+    poses = []
+    for deg in (30.0, 0.0, -10.0):
+        a = np.radians(deg)
+        x = np.array([np.cos(a), 0.0, np.sin(a)])                 # closing axis
+        z = np.array([0.0, 0.0, -1.0]) + x * x[2]                  # approach down, orthogonal to x
+        T = np.eye(4)
+        T[:3, :3] = np.c_[x, np.cross(z / np.linalg.norm(z), x), z / np.linalg.norm(z)]
+        poses.append(T)
+    g = GraspSet(np.stack(poses), np.full(3, 0.04), np.array([0.9, 0.5, 0.7]), "world")
+    assert np.allclose(level_first(g, 0.2).scores, [0.7, 0.5, 0.9])
+    assert np.allclose(level_first(g, 1.0).scores, [0.9, 0.7, 0.5])
 
 
 def test_support_filter_allows_what_backing_off_clears():

@@ -1,5 +1,6 @@
 """Grasp filters before planning: score threshold, gripper width, workspace, the support
-under the object, cloud clearance.
+under the object, cloud clearance; and the order the planner tries them in (level closing
+axes first).
 
 Everything is in the world (robot base) frame. Each filter's count is reported so an empty
 result says why.
@@ -72,3 +73,13 @@ def filter_grasps(grasps: GraspSet, cloud: PointCloud, gripper: GripperSpec, *, 
         counts.append(int((keep & m).sum()))
         keep &= ~m
     return grasps.select(np.flatnonzero(keep)), FilterReport(n, *counts, int(keep.sum()))
+
+
+def level_first(grasps: GraspSet, max_tilt: float) -> GraspSet:
+    """The grasps whose closing axis is within ``max_tilt`` of level (|z component|, world
+    frame) first, each group highest score first. On a support, a finger that meets the
+    object first slides it along the support to the other finger when the closing axis is
+    level; when it is tilted, it pushes the object into the support (or off it), and with the
+    pads' friction the object jams (the fingers stall with one of them on the object)."""
+    tilted = np.abs(grasps.poses[:, 2, 0]) > max_tilt
+    return grasps.select(np.lexsort((-grasps.scores, tilted)))
