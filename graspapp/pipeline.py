@@ -59,9 +59,10 @@ class RankingConfig:
     threshold: float | None = None  # None: the ranker's own (classifier 0.5, analytic 0.3)
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
-    # |z component| of the closing axis (world frame) within which grasps are tried first
-    # (ranking.filters.level_first); 1: score order alone
-    level_first: float = 1.0
+    # grasps whose closing axis is within this |z component| of level (world frame) are tried
+    # first (ranking.filters.level_first: a tilted one jams the object against the support);
+    # 1: score order alone
+    level_first: float = 0.2
     # with the robot's frame known: fill the space under the observed object down to the
     # support (perception.cloud.support_columns) for the gripper-volume checks and planning
     fill_hidden: bool = True
