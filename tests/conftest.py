@@ -24,6 +24,14 @@ def shared_path(*parts: str) -> Path:
     return path
 
 
+def in_pipeline_order(grasps) -> bool:
+    """Grasps (a dict or npz with world-frame "poses" and "scores") in the order the pipeline
+    tries them: closing axes within ranking.level_first (0.2) of level first, each group best
+    first (ranking.filters.level_first)."""
+    order = np.lexsort((-np.asarray(grasps["scores"]), np.abs(np.asarray(grasps["poses"])[:, 2, 0]) > 0.2))
+    return bool((order == np.arange(len(order))).all())
+
+
 @pytest.fixture
 def box_scene():
     """A 6 x 4 x 10 cm box standing on the floor at the origin, a camera 0.6 m away at

@@ -12,6 +12,7 @@ import pytest
 from graspapp.config import from_dict
 from graspapp.errors import ConfigError
 from graspapp.pipeline import Pipeline, PipelineConfig
+from conftest import in_pipeline_order
 
 
 def graspapp(*args, cwd=None):
@@ -74,7 +75,7 @@ def test_every_ranker_runs_from_the_cli(ranker, capture, tmp_path):
     r = graspapp("grasp", *args, "--generator", "antipodal", "--ranker", ranker, "--out", out)
     assert r.returncode == 0, r.stderr
     g = np.load(out)
-    assert len(g["poses"]) > 0 and np.all(np.diff(g["scores"]) <= 0)  # ranked best first
+    assert len(g["poses"]) > 0 and in_pipeline_order(g)
 
 
 def test_a_trial_with_the_baseline_takes_its_own_defaults(tmp_path):

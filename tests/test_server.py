@@ -14,6 +14,7 @@ import pytest
 pytest.importorskip("zmq", reason="pyzmq is not installed: pip install -e '.[test]'")
 
 from graspapp.client import GraspClient, ServerError  # noqa: E402
+from conftest import in_pipeline_order  # noqa: E402
 
 
 def free_port() -> int:
@@ -40,7 +41,7 @@ def test_grasps_for_a_capture(server, box_scene):
         r = c.grasps(obs.depth, obs.mask, obs.intrinsics.K, obs.T_world_cam, num_grasps=40)
     assert r["ok"] and r["frame"] == "world" and r["convention"] == "acronym" and 0 < r["count"] <= 40
     tcp = r["poses"][:, :3, 3] + r["poses"][:, :3, 2] * 0.1034
-    assert np.all(np.abs(tcp - centre) <= half + 0.015) and np.all(np.diff(r["scores"]) <= 0)
+    assert np.all(np.abs(tcp - centre) <= half + 0.015) and in_pipeline_order(r)
     assert set(r["seconds"]) >= {"perceive", "generate", "rank"}
 
 
