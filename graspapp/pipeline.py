@@ -45,10 +45,6 @@ class GeneratorConfig:
     # when none of a batch's grasps passes ranking and planning, ask again (the next seed),
     # up to this many batches of num_grasps in all (a pick; `graspapp grasp` takes one batch)
     batches: int = 8
-    # and while the only grasp that can be planned has a tilted closing axis (beyond
-    # ranking.level_first), ask for further batches for a level one; the tilted one is
-    # executed if none comes
-    level_batches: bool = False
 
     def __post_init__(self):
         if not 1 <= self.num_grasps <= 10_000:

@@ -202,9 +202,8 @@ def test_a_new_batch_of_grasps_when_none_can_be_planned():
     from graspapp.types import GraspSet, StageResult
 
     class FakePipe:
-        def __init__(self, batches, plannable_seed, first_failure="none above threshold", level_batches=False):
-            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches, level_batches=level_batches),
-                                       ranking=SimpleNamespace(level_first=0.2))
+        def __init__(self, batches, plannable_seed, first_failure="none above threshold"):
+            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches))
             self.generator = SimpleNamespace(seeded=True)
             self.robot = SimpleNamespace(workcell=SimpleNamespace(place_position=np.zeros(3), support_top=0.0))
             self.plannable_seed, self.first_failure, self.seeds = plannable_seed, first_failure, []
@@ -235,47 +234,3 @@ def test_a_new_batch_of_grasps_when_none_can_be_planned():
     pipe.generator.seeded = False  # e.g. grasps from a file: asking again repeats them
     assert propose_and_plan(pipe, hw, None, seed=10, stages=[], record={})[2] == "none above threshold"
     assert pipe.seeds == [10]
-
-
-def test_further_batches_for_a_level_grasp():
-    """generator.level_batches: while the only grasp that can be planned has a tilted
-    closing axis, propose_and_plan asks for further batches and plans only their level
-    grasps; it executes the first level one, or the kept tilted one when none comes."""
-    from types import SimpleNamespace
-
-    from graspapp.execution.pick import propose_and_plan
-    from graspapp.geometry.se3 import make_pose, rot_y
-    from graspapp.motion.pick_planner import PlanOutcome
-    from graspapp.pipeline import Proposal
-    from graspapp.types import GraspSet, StageResult
-
-    tilted, level = make_pose(rot_y(np.radians(40))), np.eye(4)   # closing axis 40 deg off level; level
-
-    class FakePipe:
-        def __init__(self, level_seed):
-            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=4, level_batches=True),
-                                       ranking=SimpleNamespace(level_first=0.2))
-            self.generator = SimpleNamespace(seeded=True)
-            self.robot = SimpleNamespace(workcell=SimpleNamespace(place_position=np.zeros(3), support_top=0.0))
-            self.level_seed, self.seeds, self.planned = level_seed, [], []
-
-        def propose(self, obs, *, seed):
-            self.seeds.append(seed)
-            poses = np.stack([tilted, level] if seed == self.level_seed else [tilted])
-            g = GraspSet(poses, np.full(len(poses), 0.04), np.ones(len(poses)), "world")
-            return Proposal(None, g, g, None, [StageResult("rank", "ok", 0.0)])
-
-        def plan(self, q, proposal, place, support, *, seed):
-            self.planned.append(len(proposal.ranked))
-            ok = len(proposal.ranked) > 0
-            return PlanOutcome(plan() if ok else None, tried=1, failures={} if ok else {"no IK": 1})
-
-    hw = fake()
-    pipe, record = FakePipe(level_seed=12), {}
-    proposal, got, failed = propose_and_plan(pipe, hw, None, seed=10, stages=[], record=record)
-    assert failed is None and pipe.seeds == [10, 11, 12] and record["batches"] == 3
-    assert np.allclose(proposal.ranked.poses[got.grasp_index], level) and "tilted_kept" not in record
-    pipe, record = FakePipe(level_seed=99), {}
-    proposal, got, failed = propose_and_plan(pipe, hw, None, seed=10, stages=[], record=record)
-    assert failed is None and pipe.seeds == [10, 11, 12, 13] and record["tilted_kept"]
-    assert np.allclose(proposal.ranked.poses[got.grasp_index], tilted)

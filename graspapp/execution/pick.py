@@ -33,7 +33,6 @@ from graspapp.hardware.base import RobotHardware
 from graspapp.hardware.safety import SafetyError
 from graspapp.motion.collision import Mode
 from graspapp.motion.pick_planner import PickPlan
-from graspapp.ranking.filters import is_level
 from graspapp.types import JointTrajectory, Observation, StageResult
 from graspapp.viz import draw_grasps, save_rgb
 
@@ -89,17 +88,11 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
     None, failure reason or None)."""
     t_obs = time.perf_counter()
     wc = pipe.robot.workcell
-    batches = pipe.cfg.generator.batches if pipe.generator.seeded else 1
-    level = pipe.cfg.ranking.level_first
-    tilted = None  # (proposal, plan) for a tilted grasp, kept while later batches look for a level one
-    for batch in range(batches):
+    for batch in range(pipe.cfg.generator.batches if pipe.generator.seeded else 1):
         plan = None
         proposal = pipe.propose(obs, seed=seed + batch)
         stages.extend(proposal.stages)
         failed = proposal.failed
-        if not failed and tilted is not None:  # only a level grasp can replace the kept one
-            proposal = replace(proposal, ranked=proposal.ranked.select(np.flatnonzero(is_level(proposal.ranked, level))))
-            failed = None if len(proposal.ranked) else "no grasps"
         if not failed:
             t = time.perf_counter()
             outcome = pipe.plan(hw.arm.read_joints(), proposal, wc.place_position, wc.support_top, seed=seed)
@@ -107,16 +100,9 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
             stages.append(StageResult("plan", failed or "ok", time.perf_counter() - t,
                                       {"tried": outcome.tried, "failures": outcome.failures}))
             record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
-        if (plan is not None and pipe.cfg.generator.level_batches and batch + 1 < batches
-                and not is_level(proposal.ranked, level)[plan.grasp_index]):
-            tilted = tilted or (proposal, plan)
-            continue
         if failed not in RESAMPLE:
             break
     record["batches"] = batch + 1
-    if plan is None and tilted is not None:
-        proposal, plan = tilted
-        record["tilted_kept"] = True
     if out_dir is not None:
         view = obs.rgb if proposal.ranked is None else draw_grasps(
             obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam), proposal.ranked, pipe.gripper,

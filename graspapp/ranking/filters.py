@@ -81,9 +81,5 @@ def level_first(grasps: GraspSet, max_tilt: float) -> GraspSet:
     object first slides it along the support to the other finger when the closing axis is
     level; when it is tilted, it pushes the object into the support (or off it), and with the
     pads' friction the object jams (the fingers stall with one of them on the object)."""
-    return grasps.select(np.lexsort((-grasps.scores, ~is_level(grasps, max_tilt))))
-
-
-def is_level(grasps: GraspSet, max_tilt: float) -> np.ndarray:
-    """(N,) bool: the closing axis within ``max_tilt`` of level (|z component|, world frame)."""
-    return np.abs(grasps.poses[:, 2, 0]) <= max_tilt
+    tilted = np.abs(grasps.poses[:, 2, 0]) > max_tilt
+    return grasps.select(np.lexsort((-grasps.scores, tilted)))
