@@ -4,7 +4,7 @@ Example::
 
     from graspapp.client import GraspClient
     with GraspClient("tcp://127.0.0.1:5555") as client:
-        reply = client.grasps(depth_m, mask, K, T_world_cam=T)   # ranked best first
+        reply = client.grasps(depth_m, mask, K, T_world_cam=T)   # in the order the pipeline tries them
         reply["poses"][0], reply["widths"][0], reply["frame"]
 
 Message schema: ``graspapp.server``.

@@ -25,7 +25,9 @@ then part 1 the depth bytes, part 2 the mask bytes (C order). Reply: part 0 a JS
      "stages": [...], "dtype": "float64"}
 
 then part 1 the poses (N, 4, 4), part 2 the widths (N,) metres, part 3 the scores (N,), all
-float64, ranked best first; or the single part ``{"ok": false, "error": "..."}``.
+float64, in the order the pipeline would try them (with the camera pose: level closing axes
+first, ``ranking.level_first``, each group best first; without: best first); or the single
+part ``{"ok": false, "error": "..."}``.
 
 Example::
 
