@@ -10,6 +10,8 @@ intervals, side by side.
     GRASPAPP_BENCH_WEIGHTS=RUN python -m pytest sim_tests -s -k graspldm   # a graspapp train run's weights
     GRASPAPP_BENCH_VARIANT='wide generator.num_grasps=400' python -m pytest sim_tests -s -k wide
                                                         # the default with --set style overrides, as setup 'wide'
+    GRASPAPP_BENCH_POSES=20 python -m pytest sim_tests -s -k antipodal
+                                                        # 20 poses per object (the first 10 resume)
 
 Each (setup, robot) writes ``out/sim_benchmark/<setup>/<robot>/{trials.jsonl,summary.json}``
 and resumes from it; ``test_compare`` prints the table of every setup found there. The
