@@ -55,7 +55,7 @@ class GeneratorConfig:
 
 @dataclass(frozen=True)
 class RankingConfig:
-    name: str = "analytic"  # picks more than the shipped classifier in the cell (docs/benchmarks.md)
+    name: str = "analytic"  # no trained model; picks like the shipped classifier in the cell (docs/benchmarks.md)
     threshold: float | None = None  # None: the ranker's own (classifier 0.5, analytic 0.3)
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
