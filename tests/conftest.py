@@ -9,9 +9,11 @@ import pybullet as pb
 import pytest
 
 from graspapp.geometry.se3 import look_at
+from graspapp.pipeline import RankingConfig
+from graspapp.ranking import level_first
 from graspapp.robots import CameraSpec
 from graspapp.sim.camera import render
-from graspapp.types import Observation
+from graspapp.types import GraspSet, Observation
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 CAMERA = CameraSpec(width=640, height=480, fx=615.0, fy=615.0, cx=320.0, cy=240.0, near=0.1, far=3.0)
@@ -26,10 +28,9 @@ def shared_path(*parts: str) -> Path:
 
 def in_pipeline_order(grasps) -> bool:
     """Grasps (a dict or npz with world-frame "poses" and "scores") in the order the pipeline
-    tries them: closing axes within ranking.level_first (0.2) of level first, each group best
-    first (ranking.filters.level_first)."""
-    order = np.lexsort((-np.asarray(grasps["scores"]), np.abs(np.asarray(grasps["poses"])[:, 2, 0]) > 0.2))
-    return bool((order == np.arange(len(order))).all())
+    tries them with its default ranking.level_first (ranking.filters.level_first)."""
+    g = GraspSet(np.asarray(grasps["poses"]), np.asarray(grasps["widths"]), np.asarray(grasps["scores"]), "world")
+    return bool(np.array_equal(level_first(g, RankingConfig().level_first).poses, g.poses))
 
 
 @pytest.fixture
