@@ -45,6 +45,10 @@ class GeneratorConfig:
     # when none of a batch's grasps passes ranking and planning, ask again (the next seed),
     # up to this many batches of num_grasps in all (a pick; `graspapp grasp` takes one batch)
     batches: int = 8
+    # when those batches give no plan either, a pick takes one batch of this backend (its
+    # options from the same table); the trial record names the backend of the executed grasp.
+    # "" (or the generator itself): none. `--generator` on the command line clears it.
+    fallback: str = "antipodal"
 
     def __post_init__(self):
         if not 1 <= self.num_grasps <= 10_000:
@@ -140,6 +144,9 @@ class Pipeline:
         self.generator = make_generator(cfg.generator.name, gripper=self.gripper,
                                         **backend_options(GENERATORS, cfg.generator.options, cfg.generator.name,
                                                           "generator.options"))
+        fb = cfg.generator.fallback
+        self.fallback = None if fb in ("", cfg.generator.name) else make_generator(
+            fb, gripper=self.gripper, **backend_options(GENERATORS, cfg.generator.options, fb, "generator.options"))
         self.ranker = make_ranker(cfg.ranking.name, gripper=self.gripper,
                                   **backend_options(RANKERS, cfg.ranking.options, cfg.ranking.name, "ranking.options"))
         self.threshold = (cfg.ranking.threshold if cfg.ranking.threshold is not None
@@ -170,10 +177,13 @@ class Pipeline:
 
     # -- perception, generation, ranking ------------------------------------------------
     def propose(self, obs: Observation, *, seed: int, robot_frame: bool = True,
-                num_grasps: int | None = None) -> Proposal:
+                num_grasps: int | None = None, fallback: bool = False) -> Proposal:
         """Perception, generation, ranking. ``robot_frame`` False: the observation's world
         frame is not the robot base (no camera pose known), so reach, table height and
-        the approach-from-below filters are skipped. ``num_grasps``: instead of the config's."""
+        the approach-from-below filters are skipped. ``num_grasps``: instead of the config's.
+        ``fallback``: the fallback generator's grasps instead (``generator.fallback``)."""
+        if fallback and self.fallback is None:
+            raise ConfigError("no fallback generator is configured (generator.fallback)")
         stages: list[StageResult] = []
         t = time.perf_counter()
         try:
@@ -184,10 +194,12 @@ class Pipeline:
         stages.append(StageResult("perceive", "ok", time.perf_counter() - t, {"points": len(perc.cloud_cam)}))
 
         t = time.perf_counter()
-        generated = self.generator.generate(perc.cloud_cam, num_grasps or self.cfg.generator.num_grasps, seed=seed,
-                                            observation=obs)
+        generator = self.fallback if fallback else self.generator
+        generated = generator.generate(perc.cloud_cam, num_grasps or self.cfg.generator.num_grasps, seed=seed,
+                                       observation=obs)
+        detail = {"grasps": len(generated), **({"backend": self.cfg.generator.fallback} if fallback else {})}
         stages.append(StageResult("generate", "ok" if len(generated) else "no grasps", time.perf_counter() - t,
-                                  {"grasps": len(generated)}))
+                                  detail))
         if not len(generated):
             return Proposal(perc, generated, None, None, stages)
 

@@ -55,7 +55,8 @@ SETUPS = {"graspldm": {"ranking": {"name": "classifier"}} if not WEIGHTS else {
           "graspldm_analytic": {"ranking": {"name": "analytic"}} if not WEIGHTS else {
               "generator": {"options": {"graspldm": {"weights": WEIGHTS}}}, "ranking": {"name": "analytic"}}}
 if EXTERNAL:
-    SETUPS["external"] = {"generator": {"name": "external", "options": {"external": {"command": EXTERNAL}}},
+    SETUPS["external"] = {"generator": {"name": "external", "fallback": "",
+                                        "options": {"external": {"command": EXTERNAL}}},
                           "ranking": {"name": "generator"}}
 if VARIANT:  # NAME KEY=VALUE ...: the default pipeline with those overrides
     SETUPS[VARIANT[0]] = apply_overrides({}, VARIANT[1:])

@@ -85,6 +85,15 @@ def test_a_trial_with_the_baseline_takes_its_own_defaults(tmp_path):
     assert r.returncode == 0, r.stderr
     rec = json.loads((tmp_path / "trials.jsonl").read_text())
     assert rec["generator"] == "antipodal" and rec["ranker"] == "analytic"
+    # a backend chosen on the command line runs alone: the config's fallback is cleared
+    assert "fallback" not in json.loads((tmp_path / "config.json").read_text())["generator"]
+
+
+def test_the_fallback_generator_is_built_from_its_own_options():
+    pipe = Pipeline(from_dict(PipelineConfig, {"generator": {"name": "graspvae"}}))
+    assert pipe.cfg.generator.fallback == "antipodal" and pipe.fallback.name == "antipodal"
+    assert Pipeline(from_dict(PipelineConfig, {"generator": {"name": "antipodal"}})).fallback is None  # itself
+    assert Pipeline(from_dict(PipelineConfig, {"generator": {"name": "graspvae", "fallback": ""}})).fallback is None
 
 
 @pytest.mark.parametrize("override, message", [
@@ -92,6 +101,7 @@ def test_a_trial_with_the_baseline_takes_its_own_defaults(tmp_path):
     ("generator.options.sampler=ddpm", "generator.options is one table per generator"),
     ("generator.options.grasplm.sampler=ddpm", "'grasplm' is not a generator"),
     ("ranking.options.analytic.weights=x", "ranker 'analytic' has no option weights; valid: fill_points"),
+    ("generator.fallback=antipodl", "unknown generator 'antipodl'; valid: antipodal,"),
 ])
 def test_unknown_backend_options_are_one_line_errors(override, message, tmp_path):
     r = graspapp("trial", "--object", "cube_5cm", "--set", override, "--out", tmp_path)

@@ -202,16 +202,17 @@ def test_a_new_batch_of_grasps_when_none_can_be_planned():
     from graspapp.types import GraspSet, StageResult
 
     class FakePipe:
-        def __init__(self, batches, plannable_seed, first_failure="none above threshold"):
-            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches))
+        def __init__(self, batches, plannable_seed, first_failure="none above threshold", fallback=""):
+            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches, name="learned", fallback=fallback))
             self.generator = SimpleNamespace(seeded=True)
+            self.fallback = SimpleNamespace() if fallback else None
             self.robot = SimpleNamespace(workcell=SimpleNamespace(place_position=np.zeros(3), support_top=0.0))
             self.plannable_seed, self.first_failure, self.seeds = plannable_seed, first_failure, []
 
-        def propose(self, obs, *, seed):
-            self.seeds.append(seed)
+        def propose(self, obs, *, seed, fallback=False):
+            self.seeds.append("fallback" if fallback else seed)
             grasps = GraspSet(np.eye(4)[None], np.full(1, 0.04), np.ones(1), "world")
-            if seed == 10:  # the first batch: nothing passes the ranking
+            if seed == 10 and not fallback:  # the first batch: nothing passes the ranking
                 return Proposal(None, grasps, GraspSet.empty("world"), None, [StageResult("rank", self.first_failure, 0.0)])
             return Proposal(None, grasps, grasps, None, [StageResult("rank", "ok", 0.0)])
 
@@ -234,3 +235,11 @@ def test_a_new_batch_of_grasps_when_none_can_be_planned():
     pipe.generator.seeded = False  # e.g. grasps from a file: asking again repeats them
     assert propose_and_plan(pipe, hw, None, seed=10, stages=[], record={})[2] == "none above threshold"
     assert pipe.seeds == [10]
+    # the fallback generator: one batch after the last of the generator's, named in the record
+    for batches, plannable, expect_seeds, expect_failure, used in (
+            (3, 12, [10, 11, 12], None, "learned"), (2, "fallback", [10, 11, "fallback"], None, "antipodal"),
+            (2, 99, [10, 11, "fallback"], "no IK", None)):
+        pipe, record = FakePipe(batches, plannable, fallback="antipodal"), {}
+        _, got, failed = propose_and_plan(pipe, hw, None, seed=10, stages=[], record=record)
+        assert failed == expect_failure and record.get("chosen_grasp", {}).get("generator") == used
+        assert pipe.seeds == expect_seeds and record["batches"] == len(expect_seeds)

@@ -34,10 +34,14 @@ def test_settings(args):
 
 
 def pipeline_config(args, **flags) -> PipelineConfig:
-    """Config file, then --set overrides, then explicit flags (``None`` = not given)."""
+    """Config file, then --set overrides, then explicit flags (``None`` = not given). A
+    ``generator.name`` flag (``--generator``) clears ``generator.fallback`` unless --set
+    gives one: a backend chosen on the command line is measured alone."""
     path = args.config or (DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else None)
     data = read_toml(path) if path else {}
     data = apply_overrides(data, args.overrides)
+    if flags.get("generator.name") is not None and not any(o.startswith("generator.fallback=") for o in args.overrides):
+        data.setdefault("generator", {})["fallback"] = ""
     for key, value in flags.items():
         if value is not None:
             node = data

@@ -41,7 +41,8 @@ def add_parser(sub) -> None:
     p.add_argument("--speed", type=float, default=REAL_HARDWARE_SPEED,
                    help=f"velocity and acceleration cap, a fraction of the limits (default {REAL_HARDWARE_SPEED})")
     p.add_argument("--yes", action="store_true", help="execute without asking for confirmation")
-    p.add_argument("--generator", help="grasp generator backend (default: config, graspldm)")
+    p.add_argument("--generator", help="grasp generator backend, alone: no fallback (default: config, graspldm "
+                   "with the antipodal fallback)")
     p.add_argument("--ranker", help="grasp ranker (default: config, analytic)")
     p.add_argument("--object", default="object", help="a name for the object, for the report")
     p.add_argument("--trials", type=int, default=1, help="attempts")

@@ -30,7 +30,8 @@ def add_parser(sub) -> None:
     p.add_argument("--object", dest="objects", action="append", metavar="NAME_OR_PATH",
                    help="built-in object name, @builtin (all 16), mesh (OBJ/STL/PLY), URDF, a folder with "
                         f"model.urdf, or a folder of such objects; repeatable (default: {', '.join(DEFAULT_OBJECTS)})")
-    p.add_argument("--generator", help="grasp generator backend (default: config, graspldm)")
+    p.add_argument("--generator", help="grasp generator backend, alone: no fallback (default: config, graspldm "
+                   "with the antipodal fallback)")
     p.add_argument("--ranker", help="grasp ranker (default: config, analytic)")
     p.add_argument("--seed", type=int, default=0, help="seed of the first trial; trial k uses seed+k")
     p.add_argument("--trials", type=int, default=3, help="trials (random object poses) per object")
@@ -113,4 +114,6 @@ def result_config(cfg) -> dict:
     (the GUI window does not)."""
     d = to_dict(cfg)
     d["sim"].pop("gui", None)
+    if d["generator"]["fallback"] in ("", d["generator"]["name"]):  # no fallback either way
+        d["generator"].pop("fallback")
     return d

@@ -82,15 +82,19 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
     """Perceive, generate, rank, then plan from the joints read now; while none of a
     batch's grasps can be planned, again with the generator's next seed, up to
     ``generator.batches`` batches (one for generators whose grasps do not depend on the
-    seed). Every batch's stages go to ``stages``; ``observation_to_plan_s``, ``batches``
-    and ``chosen_grasp`` to ``record``; with ``out_dir``, the camera view with the last
-    batch's ranked and the chosen grasps to ``<tag>_view.png``. Returns (proposal, plan or
-    None, failure reason or None)."""
+    seed), then one batch of the fallback generator if there is one. Every batch's stages
+    go to ``stages``; ``observation_to_plan_s``, ``batches`` and ``chosen_grasp`` (with the
+    ``generator`` that proposed it) to ``record``; with ``out_dir``, the camera view with
+    the last batch's ranked and the chosen grasps to ``<tag>_view.png``. Returns
+    (proposal, plan or None, failure reason or None)."""
     t_obs = time.perf_counter()
     wc = pipe.robot.workcell
-    for batch in range(pipe.cfg.generator.batches if pipe.generator.seeded else 1):
+    cfg = pipe.cfg.generator
+    tries = [(seed + k, False) for k in range(cfg.batches if pipe.generator.seeded else 1)]
+    tries += [(seed, True)] if pipe.fallback is not None else []
+    for k, (batch_seed, fallback) in enumerate(tries):
         plan = None
-        proposal = pipe.propose(obs, seed=seed + batch)
+        proposal = pipe.propose(obs, seed=batch_seed, fallback=fallback)
         stages.extend(proposal.stages)
         failed = proposal.failed
         if not failed:
@@ -102,7 +106,7 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
             record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
         if failed not in RESAMPLE:
             break
-    record["batches"] = batch + 1
+    record["batches"] = k + 1
     if out_dir is not None:
         view = obs.rgb if proposal.ranked is None else draw_grasps(
             obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam), proposal.ranked, pipe.gripper,
@@ -113,7 +117,8 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
     ranked = proposal.ranked
     record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(ranked.scores[plan.grasp_index]), 4),
                               "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
-                              "frame": "world", "convention": "acronym"}
+                              "frame": "world", "convention": "acronym",
+                              "generator": cfg.fallback if fallback else cfg.name}
     return proposal, plan, None
 
 
