@@ -97,3 +97,16 @@ def test_the_nearer_flip_is_used_and_a_bad_grasp_is_skipped(pipe):
     # picks the one nearer the start, whichever was given
     Ra, Rb = a.T_world_grasp[:3, :3], out.plan.T_world_grasp[:3, :3]
     assert np.allclose(Ra, Rb, atol=1e-6)
+
+
+def test_a_lift_retimed_from_a_joint_pushed_past_its_limit_starts_at_the_limit(pipe):
+    """The closing fingers may push a simulated joint 1e-4 rad past its limit; the re-timed
+    lift must still pass the safety layer's limit check."""
+    kin = pipe.kin
+    q0 = np.clip(pipe.robot.home, kin.lower, kin.upper)
+    q0[4] = kin.upper[4]
+    traj = pipe.planner.time(np.stack([q0, q0 - 0.1]))
+    pushed = q0.copy()
+    pushed[4] += 1e-4
+    out = pipe.planner.retime_from(pushed, traj)
+    assert np.all(out.positions <= kin.upper + 1e-9) and np.abs(out.positions[0] - pushed).max() <= 1e-4 + 1e-12

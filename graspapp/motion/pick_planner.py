@@ -119,8 +119,9 @@ class PickPlanner:
     def retime_from(self, q_now: np.ndarray, traj: JointTrajectory) -> JointTrajectory:
         """``traj``'s path (a straight line, sampled) started from ``q_now`` instead (the arm
         was pushed a little, e.g. by the closing fingers), ending where it ended, timed under
-        the same limits."""
+        the same limits. A joint pushed a hair past its limit starts from the limit."""
         path = traj.positions[:: max(1, len(traj.positions) // 20)]
+        q_now = np.clip(q_now, self.kin.lower, self.kin.upper)
         return self.time(np.vstack([q_now, path[1:], traj.positions[-1:]]))
 
     def move(self, q_start, q_goal, mode: Mode, seed: int) -> JointTrajectory | None:
