@@ -38,3 +38,12 @@ def test_report_from_trial_and_eval_summaries(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "graspapp.cli.main", "report", tmp_path, "--out", tmp_path / "x"],
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "no summary.json" in bad.stderr
+
+
+def test_the_summary_counts_executed_grasps_by_the_generator_that_proposed_them():
+    recs = [dict(record("cube", True), generator="graspldm", chosen_grasp={"generator": "graspldm"}),
+            dict(record("cube", True), generator="graspldm", chosen_grasp={"generator": "antipodal"}),
+            dict(record("mug", False), generator="graspldm", chosen_grasp={"generator": "antipodal"}),
+            dict(record("mug", False), generator="graspldm", failure_reason="no IK")]   # nothing executed
+    assert summarize(recs)["executed_by_generator"] == {"graspldm": {"executed": 1, "successes": 1},
+                                                        "antipodal": {"executed": 2, "successes": 1}}

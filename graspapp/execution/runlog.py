@@ -138,6 +138,10 @@ def summarize(records: list[dict]) -> dict:
         per_object.setdefault(r["object"], []).append(r["success"])
     t2p = [r["observation_to_plan_s"] for r in records if r.get("observation_to_plan_s") is not None
            and r["failure_reason"] not in ("no IK", "no collision-free plan")]
+    executed: dict[str, list[bool]] = {}  # by the backend whose grasp was executed (a fallback's too)
+    for r in records:
+        if r.get("chosen_grasp"):
+            executed.setdefault(r["chosen_grasp"].get("generator", r["generator"]), []).append(r["success"])
     return {
         "trials": n, "successes": ok, "success_rate": round(ok / n, 4) if n else 0.0,
         "success_interval_95": wilson(ok, n),
@@ -148,4 +152,5 @@ def summarize(records: list[dict]) -> dict:
         "per_object": {k: {"successes": int(sum(v)), "trials": len(v), "interval_95": wilson(int(sum(v)), len(v))}
                        for k, v in per_object.items()},
         "robots": sorted({r["robot"] for r in records}), "generators": sorted({r["generator"] for r in records}),
+        "executed_by_generator": {k: {"executed": len(v), "successes": int(sum(v))} for k, v in executed.items()},
     }
