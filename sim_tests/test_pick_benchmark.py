@@ -1,8 +1,8 @@
 """The pick benchmark: every built-in object (procedural shapes and pybullet_data's real
 meshes: duck, teddy, mug, jenga block, ...) plus the 5 YCB scans of ../shared/objects when
-present, x 10 random poses per robot, for the default (GraspLDM + analytic ranker), GraspLDM
-+ the shipped classifier, and the analytic baseline (antipodal + analytic), with 95 % Wilson
-intervals, side by side.
+present, x 10 random poses per robot, for the default (GraspLDM + analytic ranker, the
+antipodal generator as fallback), GraspLDM + the shipped classifier, and the analytic
+baseline (antipodal + analytic, alone), with 95 % Wilson intervals, side by side.
 
     python -m pytest sim_tests -s                       # all setups, both robots
     python -m pytest sim_tests -s -k antipodal          # one setup (also: graspldm, graspldm_analytic)
@@ -10,8 +10,10 @@ intervals, side by side.
     GRASPAPP_BENCH_WEIGHTS=RUN python -m pytest sim_tests -s -k graspldm   # a graspapp train run's weights
     GRASPAPP_BENCH_VARIANT='wide generator.num_grasps=400' python -m pytest sim_tests -s -k wide
                                                         # the default with --set style overrides, as setup 'wide'
-    GRASPAPP_BENCH_POSES=20 python -m pytest sim_tests -s -k antipodal
-                                                        # 20 poses per object (the first 10 resume)
+    GRASPAPP_BENCH_VARIANT='alone generator.fallback=' python -m pytest sim_tests -s -k alone
+                                                        # GraspLDM without the fallback
+    GRASPAPP_BENCH_POSES=30 python -m pytest sim_tests -s -k antipodal
+                                                        # 30 poses per object (the first 10 or 20 resume)
 
 Each (setup, robot) writes ``out/sim_benchmark/<setup>/<robot>/{trials.jsonl,summary.json}``
 and resumes from it; ``test_compare`` prints the table of every setup found there. The
