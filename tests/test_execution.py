@@ -192,8 +192,8 @@ def test_gripper_commands_are_checked():
 
 def test_a_new_batch_of_grasps_when_none_can_be_planned():
     """propose_and_plan asks the generator again, with the next seed, while a batch yields
-    no plan, up to generator.batches; it stops at the first plan and at failures a new
-    batch cannot mend."""
+    no plan, up to generator.batches, then the fallback generator once; it stops at the
+    first plan and at failures a new batch cannot mend."""
     from types import SimpleNamespace
 
     from graspapp.execution.pick import propose_and_plan
