@@ -56,6 +56,11 @@ class GeneratorConfig:
         if not 1 <= self.batches <= 100:
             raise ConfigError(f"generator.batches must be 1-100, got {self.batches}")
 
+    @property
+    def fallback_backend(self) -> str | None:
+        """The fallback backend, or None when there is none ("" or the generator itself)."""
+        return None if self.fallback in ("", self.name) else self.fallback
+
 
 @dataclass(frozen=True)
 class RankingConfig:
@@ -144,8 +149,8 @@ class Pipeline:
         self.generator = make_generator(cfg.generator.name, gripper=self.gripper,
                                         **backend_options(GENERATORS, cfg.generator.options, cfg.generator.name,
                                                           "generator.options"))
-        fb = cfg.generator.fallback
-        self.fallback = None if fb in ("", cfg.generator.name) else make_generator(
+        fb = cfg.generator.fallback_backend
+        self.fallback = None if fb is None else make_generator(
             fb, gripper=self.gripper, **backend_options(GENERATORS, cfg.generator.options, fb, "generator.options"))
         self.ranker = make_ranker(cfg.ranking.name, gripper=self.gripper,
                                   **backend_options(RANKERS, cfg.ranking.options, cfg.ranking.name, "ranking.options"))

@@ -40,7 +40,8 @@ def pipeline_config(args, **flags) -> PipelineConfig:
     path = args.config or (DEFAULT_CONFIG if DEFAULT_CONFIG.exists() else None)
     data = read_toml(path) if path else {}
     data = apply_overrides(data, args.overrides)
-    if flags.get("generator.name") is not None and not any(o.startswith("generator.fallback=") for o in args.overrides):
+    if flags.get("generator.name") is not None and "fallback" not in apply_overrides({}, args.overrides).get(
+            "generator", {}):
         data.setdefault("generator", {})["fallback"] = ""
     for key, value in flags.items():
         if value is not None:

@@ -114,6 +114,6 @@ def result_config(cfg) -> dict:
     (the GUI window does not)."""
     d = to_dict(cfg)
     d["sim"].pop("gui", None)
-    if d["generator"]["fallback"] in ("", d["generator"]["name"]):  # no fallback either way
+    if cfg.generator.fallback_backend is None:  # "" or the generator itself: the same runs
         d["generator"].pop("fallback")
     return d
