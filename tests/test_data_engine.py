@@ -233,6 +233,12 @@ def test_scans_with_holes_and_multi_piece_urdfs_are_accepted(tmp_path):
     assert abs(u_rec.mass - 0.321) < 1e-9 and u_rec.success.any()
     parts = (tmp_path / "ds" / u_rec.mesh_file).with_suffix(".parts.obj").read_text()
     assert parts.count("\no ") + parts.startswith("o ") == 3                      # every collision piece
+    # evaluation tests grasps on the same parts (not a V-HACD of the mesh), centre of mass of the parts
+    from graspapp.labeller import GraspObject
+    obj = GraspObject.from_record(u_rec)
+    assert obj.collision_path == (tmp_path / "ds" / u_rec.mesh_file).with_suffix(".parts.obj")
+    vol = np.array([abs(p.volume) for p in pieces])
+    assert np.allclose(obj.com, (np.array([p.center_mass for p in pieces]) * vol[:, None]).sum(0) / vol.sum())
     # grasps on the U's base bar hold: the base is the second collision element, which
     # reading only the first would leave out of the physics
     T = u_rec.transforms

@@ -38,7 +38,7 @@ from graspapp.data.sampling import REGIONS, region_labels, sample_candidates
 from graspapp.errors import ConfigError
 from graspapp.robots import load_gripper, private_tmp
 from graspapp.labeller import GraspObject, GraspTestConfig, GraspTester
-from graspapp.sim.objects import merged_mesh, write_convex_parts
+from graspapp.sim.objects import merged_mesh, parts_center_of_mass, write_convex_parts
 
 CHUNK = 100  # candidates labelled between two saves of an object's progress
 
@@ -176,8 +176,7 @@ def _grasp_object(obj, mesh_path: Path, mass: float) -> GraspObject:
     collision = mesh_path.with_suffix(".parts.obj")
     if not collision.exists():
         write_convex_parts(obj.parts, collision)
-    vol = np.array([abs(m.volume) for m in obj.parts])
-    com = (np.array([m.center_mass for m in obj.parts]) * vol[:, None]).sum(0) / vol.sum()
+    com = parts_center_of_mass(obj.parts)
     return GraspObject(collision, 1.0, mass, tuple(float(c) for c in com), merged_mesh(mesh_path))
 
 

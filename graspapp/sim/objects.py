@@ -264,6 +264,19 @@ def _convex_primitive(spec: ObjectSpec) -> Path:
     return out
 
 
+def parts_center_of_mass(parts) -> np.ndarray:
+    """Centre of mass of convex parts (trimesh meshes) at uniform density."""
+    vol = np.array([abs(m.volume) for m in parts])
+    return (np.array([m.center_mass for m in parts]) * vol[:, None]).sum(0) / vol.sum()
+
+
+def read_convex_parts(path: Path) -> list:
+    """The parts of a ``write_convex_parts`` OBJ (each part has its own vertices, so they are
+    the unmerged mesh's connected pieces)."""
+    import trimesh
+    return trimesh.load(path, force="mesh", process=False).split(only_watertight=False)
+
+
 def write_convex_parts(parts, path: Path) -> Path:
     """Write convex meshes as one OBJ with an ``o`` object per part (atomically): PyBullet
     makes a compound of one convex hull per object, like a V-HACD result."""
