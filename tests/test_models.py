@@ -59,34 +59,6 @@ def test_grasp_vector_round_trip():
     assert np.allclose(decode_grasps(vc, c, origin=d), T)
 
 
-def test_the_6d_rotation_round_trips_and_is_continuous_where_the_mrp_jumps():
-    import numpy as np
-    import pytest
-    from scipy.spatial.transform import Rotation
-
-    from graspapp.errors import ConfigError
-    from graspapp.geometry.grasp_vector import decode_grasps, encode_grasps
-    T = np.tile(np.eye(4), (50, 1, 1))
-    T[:, :3, :3] = Rotation.random(50, random_state=1).as_matrix()
-    T[:, :3, 3] = np.random.default_rng(1).normal(0, 0.05, (50, 3))
-    c = np.array([0.1, -0.2, 0.3])
-    v = encode_grasps(T, c, 0.1034, "6d")
-    assert v.shape == (50, 9) and np.allclose(decode_grasps(v, c, 0.1034, "6d"), T)
-    # a decoder's output is not orthonormal: decoding makes it a rotation, the approach axis kept
-    noisy = decode_grasps(v + np.random.default_rng(2).normal(0, 0.05, v.shape), c, 0.1034, "6d")
-    R = noisy[:, :3, :3]
-    assert np.allclose(R.transpose(0, 2, 1) @ R, np.eye(3), atol=1e-9) and np.allclose(np.linalg.det(R), 1.0)
-    # two rotations 2 deg apart across 180 deg about x: MRPs far apart, the axes close
-    A = np.tile(np.eye(4), (2, 1, 1))
-    A[:, :3, :3] = Rotation.from_rotvec([[np.deg2rad(179), 0, 0], [-np.deg2rad(179), 0, 0]]).as_matrix()
-    mrp, six = encode_grasps(A, c), encode_grasps(A, c, rotation="6d")
-    assert np.linalg.norm(mrp[0] - mrp[1]) > 3.0 and np.linalg.norm(six[0] - six[1]) < 0.1
-    with pytest.raises(ConfigError, match="rotation_rep"):
-        encode_grasps(A, c, rotation="quat")
-    with pytest.raises(ValueError, match="do not match"):
-        decode_grasps(mrp, c, rotation="6d")
-
-
 @pytest.mark.parametrize("sampler", ["ddpm", "ddim", "dpmsolver++", "unipc"])
 def test_samplers_are_interchangeable_on_one_network(sampler):
     pytest.importorskip("diffusers")
@@ -122,11 +94,6 @@ def test_vae_forward_and_safetensors_round_trip(tmp_path):
         v, width = vae.decode(mu, shape)
     assert shape.shape == (2, 16) and mu.shape == logvar.shape == (2, 4)
     assert v.shape == (2, 6) and width.shape == (2,) and (width >= 0).all()
-    six = GraspVAE(GraspLDMConfig(**{**cfg.__dict__, "rotation_rep": "6d"})).eval()
-    with torch.no_grad():
-        s6 = six.encode_shape(pts)
-        v6, _ = six.decode(six.encode(torch.randn(2, 9), s6)[0], s6)
-    assert v6.shape == (2, 9)
     save_file(vae.state_dict(), tmp_path / "vae.safetensors")
     other = GraspVAE(cfg).eval()
     other.load_state_dict(load_file(tmp_path / "vae.safetensors"))

@@ -181,20 +181,6 @@ def test_generators_and_ranker_load_the_run(run):
     assert ((scored.scores >= 0) & (scored.scores <= 1)).all()
 
 
-def test_a_run_with_the_6d_rotation_trains_and_generates_rotations(dataset, tmp_path):
-    from graspapp.generators import make_generator
-    from graspapp.robots import load_gripper
-    from graspapp.types import PointCloud
-    cfg = _cfg(dataset, model={**TINY["model"], "rotation_rep": "6d"})
-    for stage in ("vae", "ddm"):
-        train_stage(cfg, stage, tmp_path)
-    assert json.loads((tmp_path / "ddm.json").read_text())["model"]["rotation_rep"] == "6d"  # the VAE's, kept
-    cloud = PointCloud(np.random.default_rng(0).normal(0, 0.03, (500, 3)) + [0.4, 0.0, 0.1], "world")
-    gs = make_generator("graspldm", load_gripper("franka_hand"), weights=str(tmp_path), steps=10).generate(cloud, 20, seed=3)
-    R = gs.poses[:, :3, :3]
-    assert np.allclose(R.transpose(0, 2, 1) @ R, np.eye(3), atol=1e-6) and np.allclose(np.linalg.det(R), 1.0)
-
-
 def test_missing_weights_and_bad_options_are_one_line_errors(run):
     from graspapp.errors import InputError
     from graspapp.generators import make_generator

@@ -113,7 +113,7 @@ class LatentGraspGenerator(GraspGenerator):
                 z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task,
                                    guidance=self.guidance, guidance_t_max=self.guidance_t_max)
             v, width = self.vae.decode(z, shape)
-        poses = decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin, self.vae.cfg.rotation_rep)
+        poses = decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin)
         widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)
         T_cloud_up = np.eye(4)
         T_cloud_up[:3, :3] = R_up.T

@@ -37,7 +37,6 @@ from torch import nn
 
 from graspapp.models.pvcnn import PVCNNEncoder
 from graspapp.errors import ConfigError
-from graspapp.geometry.grasp_vector import vector_size
 from graspapp.models.resnet1d import FiLMResMLP, FiLMResNet1D
 
 
@@ -46,7 +45,6 @@ class GraspLDMConfig:
     shape_dim: int = 192            # 3 x 64, the paper's full-cloud shape latent
     latent_dim: int = 4             # grasp latent (4 full cloud, 16 single view)
     grasp_origin: float = 0.0       # m along +z whose position the grasp vector encodes (0: the base, the paper's)
-    rotation_rep: str = "mrp"       # the grasp vector's rotation: "mrp" (the paper's) or "6d" (two axes)
     vae: str = "mlp"                                # grasp encoder/decoder: "mlp" (FiLMResMLP) or "resnet1d"
     vae_width: int = 256                            # mlp
     vae_blocks: int = 3                             # mlp
@@ -80,16 +78,15 @@ class GraspVAE(nn.Module):
         super().__init__()
         self.cfg = cfg
         self.shape_encoder = PVCNNEncoder(cfg.shape_dim, cfg.pvcnn_channels, cfg.pvcnn_resolutions, cfg.pvcnn_hidden)
-        self.vector_size = vector_size(cfg.rotation_rep)
-        self.encoder = _film_net(cfg, self.vector_size + 1, 2 * cfg.latent_dim)
-        self.decoder = _film_net(cfg, cfg.latent_dim, self.vector_size + 1)
+        self.encoder = _film_net(cfg, 6 + 1, 2 * cfg.latent_dim)
+        self.decoder = _film_net(cfg, cfg.latent_dim, 6 + 1)
 
     def encode_shape(self, points: torch.Tensor) -> torch.Tensor:
         """(B, N, 3) normalised points -> (B, shape_dim)."""
         return self.shape_encoder(points)
 
     def encode(self, grasps: torch.Tensor, shape: torch.Tensor, widths: torch.Tensor | None = None):
-        """grasps (B, V) (V = 6, 9 with the 6d rotation), shape (B, D), widths (B,) metres (NaN / None: unknown) -> (mu, logvar),
+        """grasps (B, 6), shape (B, D), widths (B,) metres (NaN / None: unknown) -> (mu, logvar),
         each (B, latent_dim)."""
         w = torch.zeros(len(grasps), device=grasps.device) if widths is None else \
             torch.nan_to_num((widths - WIDTH_MEAN) / WIDTH_SCALE, nan=0.0)
@@ -97,9 +94,9 @@ class GraspVAE(nn.Module):
         return mu, logvar.clamp(-12.0, 8.0)
 
     def decode(self, z: torch.Tensor, shape: torch.Tensor):
-        """-> grasp vector (B, V), width (B,) in metres (>= 0)."""
+        """-> grasp vector (B, 6), width (B,) in metres (>= 0)."""
         out = self.decoder(z, shape)
-        return out[:, :-1], (WIDTH_MEAN + WIDTH_SCALE * out[:, -1]).clamp_min(0.0)
+        return out[:, :6], (WIDTH_MEAN + WIDTH_SCALE * out[:, 6]).clamp_min(0.0)
 
 
 class FourierTime(nn.Module):

@@ -92,8 +92,7 @@ class GraspDataset:
     def __init__(self, folder: Path, split: str = "train", view: str = "full", num_points: int = 1024,
                  grasps_per_item: int = 100, positives_only: bool = True, augment: bool = True, seed: int = 0,
                  positive_fraction: float | None = None, rotation: str = "sphere", splits: Path | None = None,
-                 generated: dict | None = None, generated_fraction: float = 0.0, origin: float = 0.0,
-                 rotation_rep: str = "mrp"):
+                 generated: dict | None = None, generated_fraction: float = 0.0, origin: float = 0.0):
         if view not in ("full", "single"):
             raise InputError(f"view must be 'full' or 'single', got '{view}'")
         if rotation not in ("sphere", "z"):
@@ -110,7 +109,6 @@ class GraspDataset:
         self.positive_fraction = positive_fraction
         self.generated, self.generated_fraction = generated, generated_fraction
         self.origin = origin  # the grasp vector's origin along +z (GraspLDMConfig.grasp_origin)
-        self.rotation_rep = rotation_rep  # and its rotation (GraspLDMConfig.rotation_rep)
         self.rng = np.random.default_rng(seed)
 
     def __len__(self) -> int:
@@ -163,5 +161,5 @@ class GraspDataset:
         rel[:, :3, 3] -= centroid
         return {"poses": rel.astype(np.float32), "regions": regions,
                 "points": ((points - centroid) / TRANSLATION_SCALE).astype(np.float32),
-                "grasps": encode_grasps(poses, centroid, self.origin, self.rotation_rep).astype(np.float32), "widths": widths,
+                "grasps": encode_grasps(poses, centroid, self.origin).astype(np.float32), "widths": widths,
                 "success": success, "centroid": centroid.astype(np.float32)}

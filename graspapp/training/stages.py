@@ -114,7 +114,7 @@ class VAEObjective(nn.Module):
         vae = self.model
         B, G, _ = batch["grasps"].shape
         shape = vae.encode_shape(batch["points"]).repeat_interleave(G, dim=0)
-        g = batch["grasps"].reshape(B * G, -1)
+        g = batch["grasps"].reshape(B * G, 6)
         w_true = batch["widths"].reshape(-1)
         mu, logvar = vae.encode(g, shape, w_true)
         z = mu + (0.5 * logvar).exp() * torch.randn_like(mu)
@@ -326,7 +326,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     if stage == "vae":
         ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                          splits=splits, origin=cfg.model.grasp_origin, rotation_rep=cfg.model.rotation_rep)
+                          splits=splits, origin=cfg.model.grasp_origin)
         meta["train_objects"] = len(ds)
         objective = VAEObjective(GraspVAE(cfg.model), cfg, sc.steps)
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
@@ -352,8 +352,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
             cache = load_file(cache_path)
         else:
             ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                              rotation="z" if stage == "task" else "sphere", splits=splits, origin=mcfg.grasp_origin,
-                              rotation_rep=mcfg.rotation_rep)
+                              rotation="z" if stage == "task" else "sphere", splits=splits, origin=mcfg.grasp_origin)
             cache = build_latent_cache(vae, ds, cfg.cache_clouds, sc.grasps_per_object, cfg.seed, device)
             save_file(cache, cache_path, metadata={"vae_sha256": vae_id})
         if stage == "task" and (cache["task"] < 0).any():
