@@ -316,10 +316,10 @@ def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, pr
 def dataset_object(h5: Path):
     """The ObjectSpec of a dataset object for the simulated cell: its convex parts (or a
     V-HACD of its mesh) for physics, its mass, friction and centre of mass."""
-    from graspapp.sim.objects import ObjectSpec, convex_decomposition
+    from graspapp.sim.objects import ObjectSpec, convex_decomposition, convex_parts_path
 
     rec = read_acronym(h5)
-    parts = rec.mesh_path.with_suffix(".parts.obj")
+    parts = convex_parts_path(rec.mesh_path)
     return rec, ObjectSpec(h5.stem, "dataset", "mesh", path=parts if parts.exists() else convex_decomposition(rec.mesh_path),
                            visual_path=rec.mesh_path, scale=rec.scale, mass=float(rec.mass),
                            friction=float(rec.friction), source=str(h5),

@@ -38,7 +38,7 @@ from graspapp.data.sampling import REGIONS, region_labels, sample_candidates
 from graspapp.errors import ConfigError
 from graspapp.robots import load_gripper, private_tmp
 from graspapp.labeller import GraspObject, GraspTestConfig, GraspTester
-from graspapp.sim.objects import merged_mesh, parts_center_of_mass, write_convex_parts
+from graspapp.sim.objects import convex_parts_path, merged_mesh, parts_center_of_mass, write_convex_parts
 
 CHUNK = 100  # candidates labelled between two saves of an object's progress
 
@@ -173,7 +173,7 @@ def _grasp_object(obj, mesh_path: Path, mass: float) -> GraspObject:
     a V-HACD decomposition of the mesh."""
     if not obj.parts:
         return GraspObject.from_mesh(mesh_path, 1.0, mass)
-    collision = mesh_path.with_suffix(".parts.obj")
+    collision = convex_parts_path(mesh_path)
     if not collision.exists():
         write_convex_parts(obj.parts, collision)
     com = parts_center_of_mass(obj.parts)

@@ -26,7 +26,8 @@ import pybullet as pb
 
 from graspapp.geometry.se3 import invert, pose_from_pos_quat, pose_to_pos_quat
 from graspapp.robots import GripperSpec, resolve_package_uris, robots_dir
-from graspapp.sim.objects import convex_decomposition, merged_mesh, parts_center_of_mass, read_convex_parts
+from graspapp.sim.objects import (convex_decomposition, convex_parts_path, merged_mesh, parts_center_of_mass,
+                                  read_convex_parts)
 
 DT = 1.0 / 240.0
 
@@ -91,7 +92,7 @@ class GraspObject:
         permutation; using it put the knives' centre of mass up to 19 cm off the blade.
         A data-engine object with its convex parts beside the mesh (``<name>.parts.obj``) is
         tested on them, the geometry its labels were made with, not on a V-HACD of the mesh."""
-        parts = Path(rec.mesh_path).with_suffix(".parts.obj")
+        parts = convex_parts_path(rec.mesh_path)
         if parts.exists():
             com = parts_center_of_mass(read_convex_parts(parts)) * rec.scale
             return cls(parts, rec.scale, rec.mass, tuple(float(c) for c in com), merged_mesh(Path(rec.mesh_path)))

@@ -264,6 +264,11 @@ def _convex_primitive(spec: ObjectSpec) -> Path:
     return out
 
 
+def convex_parts_path(mesh: Path) -> Path:
+    """Where the data engine keeps a mesh's exact convex parts: ``<name>.parts.obj`` beside it."""
+    return Path(mesh).with_suffix(".parts.obj")
+
+
 def parts_center_of_mass(parts) -> np.ndarray:
     """Centre of mass of convex parts (trimesh meshes) at uniform density."""
     vol = np.array([abs(m.volume) for m in parts])
