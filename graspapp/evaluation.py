@@ -14,7 +14,10 @@ data engine's floating-gripper test (``graspapp.labeller``), so every generator 
 scored by the same physics as the training labels.
 
 A generator spec is ``name[:sampler]``: ``graspldm:ddim``, ``graspldm:ddpm``,
-``graspldm:dpmsolver++``, ``graspvae``, ``antipodal``.
+``graspldm:dpmsolver++``, ``graspvae``, ``antipodal``. ``graspvae:recon`` is no generator but
+the ceiling of the learned ones: per cloud, ``grasps`` of the dataset's positives (seeded),
+encoded on that cloud and decoded from their posterior means, what the decoder reaches
+when the latent is right; its gap to ``graspldm``'s success is what the diffusion model loses.
 
 Example::
 
@@ -39,6 +42,7 @@ from graspapp.errors import GraspAppError, InputError
 from graspapp.types import PointCloud
 
 MIN_DATASET_SUCCESS = 0.25  # the paper's filter: drop objects whose dataset grasps fail > 75 %
+RECON = "graspvae:recon"      # the VAE's reconstructions of dataset positives (see above)
 
 
 @dataclass(frozen=True)
@@ -127,6 +131,8 @@ def _generator(spec: str, weights: str):
         from graspapp.generators import make_generator
         from graspapp.robots import load_gripper
         name, opts = generator_options(spec)
+        if spec == RECON:
+            opts = {}
         if name in ("graspldm", "graspvae"):
             opts["weights"] = weights
         _CACHE[spec, weights] = make_generator(name, gripper=load_gripper("franka_hand"), **opts)
@@ -158,7 +164,10 @@ def _object_success(args) -> dict:
             succ, top1, top10, times = [], [], [], []
             for k, (cloud, R) in enumerate(clouds):
                 t0 = time.perf_counter()
-                gs = gen.generate(cloud, st.grasps, seed=st.seed * 1000 + k)
+                if spec == RECON:
+                    gs = _reconstructed(gen, rec, cloud, R, st.grasps, st.seed * 1000 + k)
+                else:
+                    gs = gen.generate(cloud, st.grasps, seed=st.seed * 1000 + k)
                 times.append(time.perf_counter() - t0)
                 ok = np.array([tester.test(T).success for T in _to_mesh_frame(gs.poses, R)], bool)
                 succ.append(float(ok.mean()) if len(ok) else 0.0)
@@ -171,6 +180,20 @@ def _object_success(args) -> dict:
                                        "top10": float(np.mean(top10)) if top10 else None,
                                        "generate_s": float(np.median(times))}
     return row
+
+
+def _reconstructed(gen, rec, cloud: PointCloud, R: np.ndarray, n: int, seed: int):
+    """``graspvae:recon`` on one cloud: n of the record's positives (seeded), in the cloud's
+    frame (the cloud is the mesh turned by R), through the VAE."""
+    from graspapp.types import GraspSet
+    pos = np.flatnonzero(rec.success)
+    if len(pos) == 0:
+        return GraspSet(np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0), cloud.frame, "franka_hand")
+    pick = np.random.default_rng(seed).choice(pos, min(n, len(pos)), replace=False)
+    T = np.eye(4)
+    T[:3, :3] = R
+    widths = rec.qualities["width"][pick] if "width" in rec.qualities else np.full(len(pick), np.nan)
+    return gen.reconstruct(cloud, T @ rec.transforms[pick], widths, seed=seed)
 
 
 def _success_stats(rows: list[dict], spec: str) -> dict:

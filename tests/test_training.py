@@ -255,6 +255,38 @@ def test_eval_commands_write_summaries(dataset, run, tmp_path):
     assert 0 <= t["precision"] <= 1 and set(t["per_task"]) == {"top", "body", "bottom"}
 
 
+def test_recon_ceiling_tests_the_datasets_positives_in_the_clouds_frames(dataset, run):
+    """graspvae:recon with the VAE replaced by an identity: the dataset's own positives, moved
+    into each rotated cloud's frame, through the grasp vector and back, must hold as labelled."""
+    from graspapp import evaluation
+    from graspapp.data.acronym import read_acronym
+    from graspapp.evaluation import RECON, EvalSettings, success_eval
+    from graspapp.training.datasets import split_files
+
+    class Identity:
+        cfg = evaluation._generator(RECON, str(run)).vae.cfg
+
+        def encode_shape(self, pts):
+            return torch.zeros(1, 1)
+
+        def encode(self, v, shape, w):
+            return torch.cat([v, torch.nan_to_num(w, nan=0.04)[:, None]], 1), None
+
+        def decode(self, z, shape):
+            return z[:, :6], z[:, 6]
+
+    gen = evaluation._generator(RECON, str(run))
+    trained, gen.vae = gen.vae, Identity()
+    try:
+        st = EvalSettings(view="full", clouds=2, grasps=6, weights=str(run), split="train", rank=False)
+        s = success_eval(dataset, [RECON], st, workers=1)
+    finally:
+        gen.vae = trained
+    files = split_files(dataset, "train")
+    held = [r["generators"][RECON]["success"] for r, f in zip(s["per_object"], files) if read_acronym(f).success.any()]
+    assert len(held) >= 3 and np.mean(held) > 0.95, held
+
+
 def test_se3_emd_is_the_assignment_cost():
     from scipy.spatial.transform import Rotation
 

@@ -40,7 +40,9 @@ def add_parser(sub) -> None:
         q.add_argument("--out", type=Path, default=None, help="folder for summary.json")
         if name != "task":
             q.add_argument("--generators", default=DEFAULT_SPECS,
-                           help="comma list of name[:sampler][@guidance], e.g. graspldm:ddim@1 (no guidance)")
+                           help="comma list of name[:sampler][@guidance], e.g. graspldm:ddim@1 (no guidance); "
+                                "graspvae:recon: the VAE's reconstructions of dataset positives, the learned "
+                                "generators' ceiling")
         if name == "success":
             q.add_argument("--workers", type=int, default=2)
             q.add_argument("--no-rank", action="store_true", help="skip the classifier's top-1/top-10 figures")

@@ -33,7 +33,7 @@ import torch
 
 from graspapp.errors import InputError
 from graspapp.generators.base import GraspGenerator, register_generator
-from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, decode_grasps
+from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, canonical_turn, decode_grasps, encode_grasps
 from graspapp.models.checkpoint import DEFAULT_WEIGHTS, load_models, resolve_weights
 from graspapp.perception.cloud import model_input_points
 from graspapp.robots import GripperSpec, load_gripper
@@ -85,6 +85,29 @@ class LatentGraspGenerator(GraspGenerator):
         self.guidance = guidance if guidance is not None else (w if learnt else 1.0)
         self.guidance_t_max = guidance_t_max if guidance_t_max is not None else t_max
 
+    def _shape(self, pts: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
+        centroid = pts.mean(axis=0)
+        with torch.no_grad():
+            return self.vae.encode_shape(torch.as_tensor((pts - centroid) / TRANSLATION_SCALE,
+                                                         dtype=torch.float32)[None]), centroid
+
+    def reconstruct(self, cloud: PointCloud, poses: np.ndarray, widths: np.ndarray, *, seed: int) -> GraspSet:
+        """Known grasps (N, 4, 4) in the cloud's frame, model gripper, with their widths (N,)
+        (NaN: unknown) -> the VAE's decoding of their posterior means: what the decoder can
+        reach on this cloud, the ceiling of any sampler's success (``eval success``'s
+        ``graspvae:recon``)."""
+        pts = model_input_points(cloud, self.num_points, seed)
+        shape, centroid = self._shape(pts)
+        if self.card.get("config", {}).get("canonical_turn"):
+            poses = canonical_turn(poses)  # the frames the encoder was trained on
+        v = torch.as_tensor(encode_grasps(poses, centroid, self.vae.cfg.grasp_origin), dtype=torch.float32)
+        with torch.no_grad():
+            mu, _ = self.vae.encode(v, shape.expand(len(v), -1), torch.as_tensor(widths, dtype=torch.float32))
+            out, width = self.vae.decode(mu, shape.expand(len(v), -1))
+        return GraspSet(decode_grasps(out.double().numpy(), centroid, self.vae.cfg.grasp_origin),
+                        np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width), np.ones(len(v)),
+                        cloud.frame, MODEL_GRIPPER)
+
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
                  observation: Observation | None = None) -> GraspSet:
         from graspapp.models.graspldm import ddim_sample, sample_latents
@@ -97,11 +120,9 @@ class LatentGraspGenerator(GraspGenerator):
                 raise InputError("task-conditioned grasps need to know which way is up: pass the observation "
                                  "(its camera pose) or give the cloud in a z-up frame")
             R_up = observation.T_world_cam[:3, :3]
-        pts = model_input_points(cloud, self.num_points, seed) @ R_up.T
-        centroid = pts.mean(axis=0)
+        shape, centroid = self._shape(model_input_points(cloud, self.num_points, seed) @ R_up.T)
         g = torch.Generator().manual_seed(seed)
         with torch.no_grad():
-            shape = self.vae.encode_shape(torch.as_tensor((pts - centroid) / TRANSLATION_SCALE, dtype=torch.float32)[None])
             shape = shape.expand(num_grasps, -1)
             task = (torch.full((num_grasps,), TASKS.index(self.task)) if self.task else None)
             if not self.diffusion:
