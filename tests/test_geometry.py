@@ -119,19 +119,3 @@ def test_mrp_round_trip_is_canonical_and_sign_invariant():
     back = quat_from_mrp(p)
     assert np.allclose(np.abs(np.einsum("ij,ij->i", back, q)), 1.0)    # same rotation
     assert np.allclose(mrp_from_matrix(np.eye(3)), 0.0)
-
-
-def test_canonical_turn_keeps_the_grasp_and_takes_the_smaller_rotation():
-    from graspapp.geometry.grasp_vector import canonical_turn, encode_grasps
-    T = np.tile(np.eye(4), (2000, 1, 1))
-    T[:, :3, :3] = Rotation.random(2000, random_state=4).as_matrix()
-    T[:, :3, 3] = np.random.default_rng(4).normal(0, 0.05, (2000, 3))
-    turned = T.copy()
-    turned[:, :3, :2] *= -1                                           # the fingers swapped: the same grasp
-    C = canonical_turn(T)
-    assert np.allclose(C, canonical_turn(turned))                     # one vector for the two
-    assert np.allclose(C[:, :3, 2:], T[:, :3, 2:]) and np.allclose(np.linalg.det(C[:, :3, :3]), 1.0)
-    angle = lambda P: Rotation.from_matrix(P[:, :3, :3]).magnitude()  # noqa: E731
-    assert (angle(C) <= np.minimum(angle(T), angle(turned)) + 1e-9).all()
-    assert (angle(C) > np.deg2rad(170)).mean() < 0.02 < (angle(T) > np.deg2rad(170)).mean()
-    assert np.allclose(encode_grasps(C, np.zeros(3)), encode_grasps(canonical_turn(C), np.zeros(3)))

@@ -37,13 +37,3 @@ def test_items_are_normalised_and_decode_back(dataset, view):
     assert np.allclose(np.linalg.det(poses[:, :3, :3]), 1.0, atol=1e-5)
     assert item["success"].all()                                  # positives only by default
     assert np.isfinite(item["widths"]).all() and (item["widths"] >= 0).all()
-
-
-def test_canonical_items_encode_the_smaller_of_a_grasp_and_its_turn(dataset):
-    from scipy.spatial.transform import Rotation
-    ds = GraspDataset(dataset, split="train", view="full", num_points=128, grasps_per_item=64, canonical=True)
-    poses = np.concatenate([decode_grasps(ds[i % len(ds)]["grasps"].astype(float), np.zeros(3)) for i in range(6)])
-    turned = poses.copy()
-    turned[:, :3, :2] *= -1
-    assert (Rotation.from_matrix(poses[:, :3, :3]).magnitude()
-            <= Rotation.from_matrix(turned[:, :3, :3]).magnitude() + 1e-5).all()

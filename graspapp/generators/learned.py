@@ -33,7 +33,7 @@ import torch
 
 from graspapp.errors import InputError
 from graspapp.generators.base import GraspGenerator, register_generator
-from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, canonical_turn, decode_grasps, encode_grasps
+from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, decode_grasps, encode_grasps
 from graspapp.models.checkpoint import DEFAULT_WEIGHTS, load_models, resolve_weights
 from graspapp.perception.cloud import model_input_points
 from graspapp.robots import GripperSpec, load_gripper
@@ -98,8 +98,6 @@ class LatentGraspGenerator(GraspGenerator):
         ``graspvae:recon``)."""
         pts = model_input_points(cloud, self.num_points, seed)
         shape, centroid = self._shape(pts)
-        if self.card.get("config", {}).get("canonical_turn"):
-            poses = canonical_turn(poses)  # the frames the encoder was trained on
         v = torch.as_tensor(encode_grasps(poses, centroid, self.vae.cfg.grasp_origin), dtype=torch.float32)
         with torch.no_grad():
             mu, _ = self.vae.encode(v, shape.expand(len(v), -1), torch.as_tensor(widths, dtype=torch.float32))

@@ -6,14 +6,9 @@ the cloud centroid c (the paper's normalisation: points and translations by 0.05
 paper's, is the gripper base; the grasp depth (0.1034 m) is the grasp centre, where a
 rotation error then no longer swings the fingers about a point 10 cm behind them.
 
-``canonical_turn`` picks, of a grasp and the same grasp turned 180 deg about its approach
-axis (the fingers swapped: one grasp for a symmetric two-finger gripper), the one with the
-smaller rotation, so that one grasp has one vector, and 1 % instead of 11 % of uniformly
-random rotations lie within 10 deg of the MRP's jump at 180 deg.
-
 Example::
 
-    v = encode_grasps(canonical_turn(poses), centroid)   # (N, 6)
+    v = encode_grasps(poses, centroid)       # (N, 6)
     poses_back = decode_grasps(v, centroid)  # (N, 4, 4)
 """
 
@@ -31,16 +26,6 @@ def encode_grasps(poses: np.ndarray, centroid: np.ndarray, origin: float = 0.0) 
     """(N, 4, 4) grasp poses -> (N, 6) normalised vectors."""
     t = (poses[:, :3, 3] + origin * poses[:, :3, 2] - centroid) / TRANSLATION_SCALE
     return np.concatenate([t, mrp_from_matrix(poses[:, :3, :3]) / MRP_SCALE], axis=1)
-
-
-def canonical_turn(poses: np.ndarray) -> np.ndarray:
-    """(N, 4, 4) grasps -> the same with R replaced by R Rz(180 deg) where that has the
-    larger trace (the smaller rotation angle): x and y negated, the position unchanged."""
-    R = poses[:, :3, :3]
-    turn = R[:, 0, 0] + R[:, 1, 1] < 0  # trace(R Rz(pi)) = -R00 - R11 + R22 > trace(R)
-    out = poses.copy()
-    out[turn, :3, :2] *= -1
-    return out
 
 
 def decode_grasps(v: np.ndarray, centroid: np.ndarray, origin: float = 0.0) -> np.ndarray:

@@ -34,7 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from graspapp.data.acronym import read_acronym
 from graspapp.errors import InputError
-from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, canonical_turn, encode_grasps
+from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, encode_grasps
 
 
 def augment(points: np.ndarray, poses: np.ndarray, rng: np.random.Generator, jitter: float = 0.005,
@@ -92,8 +92,7 @@ class GraspDataset:
     def __init__(self, folder: Path, split: str = "train", view: str = "full", num_points: int = 1024,
                  grasps_per_item: int = 100, positives_only: bool = True, augment: bool = True, seed: int = 0,
                  positive_fraction: float | None = None, rotation: str = "sphere", splits: Path | None = None,
-                 generated: dict | None = None, generated_fraction: float = 0.0, origin: float = 0.0,
-                 canonical: bool = False):
+                 generated: dict | None = None, generated_fraction: float = 0.0, origin: float = 0.0):
         if view not in ("full", "single"):
             raise InputError(f"view must be 'full' or 'single', got '{view}'")
         if rotation not in ("sphere", "z"):
@@ -110,7 +109,6 @@ class GraspDataset:
         self.positive_fraction = positive_fraction
         self.generated, self.generated_fraction = generated, generated_fraction
         self.origin = origin  # the grasp vector's origin along +z (GraspLDMConfig.grasp_origin)
-        self.canonical = canonical  # each grasp as the one of it and its 180 deg turn with the smaller rotation
         self.rng = np.random.default_rng(seed)
 
     def __len__(self) -> int:
@@ -158,8 +156,6 @@ class GraspDataset:
             poses[:n], success[:n], regions[:n], widths[:n] = g_poses[kk, j], g_success[kk, j], -1, np.nan
         if self.augment:
             points, poses = augment(np.asarray(points, dtype=np.float64), poses, rng, rotation=self.rotation)
-        if self.canonical:
-            poses = canonical_turn(poses)
         centroid = points.mean(axis=0)
         rel = poses.copy()
         rel[:, :3, 3] -= centroid

@@ -84,8 +84,6 @@ class TrainConfig:
     cache_clouds: int = 16
     ddm_latents: str = "sample"     # the diffusion stages learn z = mu + sigma * eps ("sample", the paper) or mu ("mean")
     standardise_latents: bool = False  # True: diffusion on latents scaled to unit variance per dimension
-    canonical_turn: bool = False    # grasps as the one of (R, R Rz(180 deg)) with the smaller rotation: one vector
-                                    # per grasp of a symmetric two-finger gripper, fewer near the MRP's 180 deg jump
     classifier_crop: int = 96
     synthetic_negatives: float = 0.25
     generated_grasps: int = 0       # classifier: grasps per view from this run's own GraspLDM, physics-labelled (0: off)
@@ -328,7 +326,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     if stage == "vae":
         ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                          splits=splits, origin=cfg.model.grasp_origin, canonical=cfg.canonical_turn)
+                          splits=splits, origin=cfg.model.grasp_origin)
         meta["train_objects"] = len(ds)
         objective = VAEObjective(GraspVAE(cfg.model), cfg, sc.steps)
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
@@ -354,8 +352,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
             cache = load_file(cache_path)
         else:
             ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                              rotation="z" if stage == "task" else "sphere", splits=splits, origin=mcfg.grasp_origin,
-                              canonical=cfg.canonical_turn)
+                              rotation="z" if stage == "task" else "sphere", splits=splits, origin=mcfg.grasp_origin)
             cache = build_latent_cache(vae, ds, cfg.cache_clouds, sc.grasps_per_object, cfg.seed, device)
             save_file(cache, cache_path, metadata={"vae_sha256": vae_id})
         if stage == "task" and (cache["task"] < 0).any():
