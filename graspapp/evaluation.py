@@ -130,9 +130,7 @@ def _generator(spec: str, weights: str):
     if (spec, weights) not in _CACHE:
         from graspapp.generators import make_generator
         from graspapp.robots import load_gripper
-        name, opts = generator_options(spec)
-        if spec == RECON:
-            opts = {}
+        name, opts = ("graspvae", {}) if spec == RECON else generator_options(spec)
         if name in ("graspldm", "graspvae"):
             opts["weights"] = weights
         _CACHE[spec, weights] = make_generator(name, gripper=load_gripper("franka_hand"), **opts)
@@ -188,12 +186,11 @@ def _reconstructed(gen, rec, cloud: PointCloud, R: np.ndarray, n: int, seed: int
     from graspapp.types import GraspSet
     pos = np.flatnonzero(rec.success)
     if len(pos) == 0:
-        return GraspSet(np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0), cloud.frame, "franka_hand")
+        return GraspSet.empty(cloud.frame)
     pick = np.random.default_rng(seed).choice(pos, min(n, len(pos)), replace=False)
     T = np.eye(4)
     T[:3, :3] = R
-    widths = rec.qualities["width"][pick] if "width" in rec.qualities else np.full(len(pick), np.nan)
-    return gen.reconstruct(cloud, T @ rec.transforms[pick], widths, seed=seed)
+    return gen.reconstruct(cloud, T @ rec.transforms[pick], rec.widths[pick], seed=seed)
 
 
 def _success_stats(rows: list[dict], spec: str) -> dict:

@@ -263,8 +263,10 @@ def test_recon_ceiling_tests_the_datasets_positives_in_the_clouds_frames(dataset
     from graspapp.evaluation import RECON, EvalSettings, success_eval
     from graspapp.training.datasets import split_files
 
+    gen = evaluation._generator(RECON, str(run))
+
     class Identity:
-        cfg = evaluation._generator(RECON, str(run)).vae.cfg
+        cfg = gen.vae.cfg
 
         def encode_shape(self, pts):
             return torch.zeros(1, 1)
@@ -275,7 +277,6 @@ def test_recon_ceiling_tests_the_datasets_positives_in_the_clouds_frames(dataset
         def decode(self, z, shape):
             return z[:, :6], z[:, 6]
 
-    gen = evaluation._generator(RECON, str(run))
     trained, gen.vae = gen.vae, Identity()
     try:
         st = EvalSettings(view="full", clouds=2, grasps=6, weights=str(run), split="train", rank=False)

@@ -54,6 +54,12 @@ class AcronymRecord:
         return np.asarray(self.qualities["object_in_gripper"]).astype(bool)
 
     @property
+    def widths(self) -> np.ndarray:
+        """(N,) closed finger widths in metres from the physics test; NaN where the file has none."""
+        w = self.qualities.get("width")
+        return np.full(len(self.transforms), np.nan) if w is None else np.asarray(w, dtype=float)
+
+    @property
     def mesh_path(self) -> Path:
         """``object/file`` resolved against the folder above ``grasps/`` (as published)."""
         if self.source is None:

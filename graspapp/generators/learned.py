@@ -96,12 +96,12 @@ class LatentGraspGenerator(GraspGenerator):
         (NaN: unknown) -> the VAE's decoding of their posterior means: what the decoder can
         reach on this cloud, the ceiling of any sampler's success (``eval success``'s
         ``graspvae:recon``)."""
-        pts = model_input_points(cloud, self.num_points, seed)
-        shape, centroid = self._shape(pts)
+        shape, centroid = self._shape(model_input_points(cloud, self.num_points, seed))
         v = torch.as_tensor(encode_grasps(poses, centroid, self.vae.cfg.grasp_origin), dtype=torch.float32)
+        shape = shape.expand(len(v), -1)
         with torch.no_grad():
-            mu, _ = self.vae.encode(v, shape.expand(len(v), -1), torch.as_tensor(widths, dtype=torch.float32))
-            out, width = self.vae.decode(mu, shape.expand(len(v), -1))
+            mu, _ = self.vae.encode(v, shape, torch.as_tensor(widths, dtype=torch.float32))
+            out, width = self.vae.decode(mu, shape)
         return GraspSet(decode_grasps(out.double().numpy(), centroid, self.vae.cfg.grasp_origin),
                         np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width), np.ones(len(v)),
                         cloud.frame, MODEL_GRIPPER)

@@ -146,8 +146,7 @@ class GraspDataset:
         success = rec.success[pick].astype(np.float32)
         regions = rec.extra.get("grasps/regions")
         regions = (np.asarray(regions)[pick] if regions is not None else np.full(len(pick), -1)).astype(np.int64)
-        widths = (rec.qualities["width"][pick] if "width" in rec.qualities
-                  else np.full(len(pick), np.nan)).astype(np.float32)  # NaN: unknown
+        widths = rec.widths[pick].astype(np.float32)  # NaN: unknown
         if self.generated is not None:  # the generator's own labelled samples on this view
             g_poses, g_success = self.generated["poses"][i], self.generated["success"][i]
             kk = k if k is not None and k < len(g_poses) else int(rng.integers(len(g_poses)))
