@@ -1,6 +1,14 @@
 """A reflex abort on the FR3 surfaces as an outcome, and recovery works: the adapter against
 franka-sim with --enforce-motion-limits (it aborts like the real robot), in its own venv
-(it pins numpy 1.26: `bash .ci/franka-sim-venv` makes it; .ci/run does)."""
+(it pins numpy 1.26: `bash .ci/franka-sim-venv` makes it; .ci/run does).
+
+The simulator runs without a real-time kernel on shared cores, and then it aborts an
+ordinary slow motion now and then: a late state packet shows up as a
+`joint_motion_generator_velocity_discontinuity` mid-motion (measured here: about one slow
+move in 15 after a reflex, e.g. -49.9 rad/s^2 on joint 1 at a dynamics factor of 0.066;
+franka-sim's docs describe the same artefact). So recovery is tested the way an operator
+uses it: after each reflex, `recover()` and try the slow move again, at most
+RECOVERY_TRIES times. A recovery that does not clear the error fails every try."""
 
 import numpy as np
 import pytest
@@ -11,6 +19,8 @@ from graspapp.hardware.safety import SafetyLimits
 from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.timing import time_parameterize
 from graspapp.robots import load_robot
+
+RECOVERY_TRIES = 5
 
 pytest.importorskip("franky", reason="the franka extra is not installed: pip install -e '.[test]'")
 if not (FRANKA_SIM_VENV / "bin" / "run-franka-sim-server").exists():
@@ -32,7 +42,12 @@ def test_a_reflex_is_an_outcome_and_recovery_works(tmp_path):
 
             fast = hw.arm.execute(move([0.4, 0, 0, 0, 0, 0, 0], 1.0))
             assert fast.status == "reflex" and "reflex" in fast.detail, fast
-            hw.arm.recover()
-            slow = hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05))
-            assert slow.ok, slow
+            refused = hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05))  # not recovered yet
+            assert refused.status == "reflex" and "recover()" in refused.detail, refused
+            tries = []
+            while len(tries) < RECOVERY_TRIES and not (tries and tries[-1].ok):
+                hw.arm.recover()
+                tries.append(hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05)))
+                assert tries[-1].ok or tries[-1].status == "reflex", tries[-1]
+            assert tries[-1].ok, tries
             assert abs(hw.arm.read_joints()[0] - (q0[0] + 0.1)) < 0.02

@@ -15,6 +15,7 @@ is reported with every motion.
 
 Errors: a libfranka ``ControlException`` (a reflex: collision, joint limit, velocity
 discontinuity, ...) ends the motion as ``MotionResult("reflex")`` with libfranka's message;
+a motion refused because the arm is still in reflex mode is ``"reflex"`` too;
 ``recover()`` runs ``recover_from_errors``. A lost connection is ``"connection_lost"``.
 
 Real time: libfranka needs a PREEMPT_RT kernel and refuses to run without one. ``realtime``
@@ -91,6 +92,8 @@ class FrankaArm(Arm):
                 samples.append((time.monotonic() - t0, self.read_joints()))
         except f.ControlException as e:
             return MotionResult("reflex", time.monotonic() - t0, first_line(e))
+        except f.CommandException as e:  # refused before it started: the arm is still in reflex (or another) mode
+            return MotionResult("reflex", time.monotonic() - t0, f"{first_line(e)}; run recover() first")
         except f.NetworkException as e:
             return MotionResult("connection_lost", time.monotonic() - t0, first_line(e))
         except RuntimeError as e:  # franky's own motion generator (Ruckig) refused the waypoints
