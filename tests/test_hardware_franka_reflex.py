@@ -4,8 +4,8 @@ franka-sim with --enforce-motion-limits (it aborts like the real robot), in its 
 
 The simulator runs without a real-time kernel on shared cores, and then it aborts an
 ordinary slow motion now and then: a late state packet shows up as a
-`joint_motion_generator_velocity_discontinuity` mid-motion (measured here: about one slow
-move in 15 after a reflex, e.g. -49.9 rad/s^2 on joint 1 at a dynamics factor of 0.066;
+`joint_motion_generator_velocity_discontinuity` mid-motion (measured here: the first slow
+move after the reflex in 3 of 10 runs, e.g. -49.9 rad/s^2 on joint 1 at a dynamics factor of 0.066;
 franka-sim's docs describe the same artefact). So recovery is tested the way an operator
 uses it: after each reflex, `recover()` and try the slow move again, at most
 RECOVERY_TRIES times. A recovery that does not clear the error fails every try."""
