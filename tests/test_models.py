@@ -214,37 +214,3 @@ def test_standardised_latents_are_learnt_at_their_own_scale():
         z.mean(0), z.std(0))
     raw = train(stats=False)
     assert not torch.allclose(raw.std(0), std, rtol=0.25)
-
-
-def test_log_snr_timesteps_resolve_a_thin_set_that_uniform_timesteps_blur():
-    """Timesteps drawn uniformly in log SNR put a quarter of the batch on the first 30 of the
-    linear schedule's 1000 steps (uniform: 3 %), and with that a denoiser trained for the same
-    500 steps leaves fewer samples off a thin ring (radius 1, thickness 0.01): measured 9 %
-    farther than 0.05 against 20 % with uniform timesteps."""
-    import torch
-
-    from graspapp.errors import ConfigError
-    from graspapp.models.graspldm import GraspLDMConfig, LatentDenoiser, _log_snr_density, diffusion_loss, ddim_sample
-
-    cfg = GraspLDMConfig(latent_dim=2, shape_dim=8, denoiser_width=64, denoiser_blocks=2, beta_start=1e-4,
-                         beta_end=0.02)
-    p = _log_snr_density(cfg)
-    assert (p > 0).all() and 0.2 < float(p[:30].sum() / p.sum()) < 0.35
-
-    def off_ring(timesteps: str) -> float:
-        torch.manual_seed(0)
-        den = LatentDenoiser(cfg)
-        opt = torch.optim.Adam(den.parameters(), 3e-3)
-        for _ in range(500):
-            a = torch.rand(256) * 2 * torch.pi
-            ring = torch.stack([a.cos(), a.sin()], 1) + 0.01 * torch.randn(256, 2)
-            loss = diffusion_loss(den, ring, torch.zeros(256, 8), timesteps=timesteps)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        z = ddim_sample(den.eval(), torch.zeros(2000, 8), 100, generator=torch.Generator().manual_seed(1))
-        return float(((z.norm(dim=1) - 1).abs() > 0.05).float().mean())
-
-    assert off_ring("log_snr") < 0.6 * off_ring("uniform")
-    with pytest.raises(ConfigError, match="timestep sampling"):
-        diffusion_loss(LatentDenoiser(cfg), torch.zeros(4, 2), torch.zeros(4, 8), timesteps="cosine")

@@ -201,26 +201,14 @@ def make_scheduler(name: str, cfg: GraspLDMConfig):
     raise UnknownNameError("sampler", name, ["ddim", "ddpm", "dpmsolver++", "unipc"])
 
 
-TIMESTEP_SAMPLING = ("uniform", "log_snr")
-
-
 def diffusion_loss(denoiser: LatentDenoiser, z0: torch.Tensor, shape: torch.Tensor,
                    generator: torch.Generator | None = None, task: torch.Tensor | None = None,
-                   drop_shape: torch.Tensor | None = None, timesteps: str = "uniform") -> torch.Tensor:
+                   drop_shape: torch.Tensor | None = None) -> torch.Tensor:
     """The DDPM epsilon-prediction L2 loss on VAE latents z0 (B, L), standardised first
-    (forward process as diffusers' ``add_noise``: z_t = sqrt(ab_t) z0 + sqrt(1 - ab_t) eps),
-    at timesteps drawn ``"uniform"`` (DDPM's) or ``"log_snr"``: uniform in log SNR between the
-    schedule's ends (Kingma et al. 2021): on the linear schedule 26 % of the batch on the first
-    30 low-noise steps instead of 3 %, where a thin set of latents is resolved."""
+    (forward process as diffusers' ``add_noise``: z_t = sqrt(ab_t) z0 + sqrt(1 - ab_t) eps)."""
     z0 = denoiser.standardise(z0)
     ab = alphas_cumprod(denoiser.cfg).float().to(z0.device)
-    if timesteps == "uniform":
-        t = torch.randint(0, denoiser.cfg.timesteps, (len(z0),), generator=generator)
-    elif timesteps == "log_snr":
-        t = torch.multinomial(_log_snr_density(denoiser.cfg), len(z0), replacement=True, generator=generator)
-    else:
-        raise ConfigError(f"timestep sampling must be one of {TIMESTEP_SAMPLING}, got '{timesteps}'")
-    t = t.to(z0.device)
+    t = torch.randint(0, denoiser.cfg.timesteps, (len(z0),), generator=generator).to(z0.device)
     noise = torch.randn(z0.shape, generator=generator).to(z0.device)
     a = ab[t][:, None]
     zt = a.sqrt() * z0 + (1 - a).sqrt() * noise
@@ -231,14 +219,6 @@ def diffusion_loss(denoiser: LatentDenoiser, z0: torch.Tensor, shape: torch.Tens
 def alphas_cumprod(cfg: GraspLDMConfig) -> torch.Tensor:
     betas = torch.linspace(cfg.beta_start, cfg.beta_end, cfg.timesteps, dtype=torch.float64)
     return torch.cumprod(1.0 - betas, dim=0)
-
-
-@lru_cache(maxsize=8)
-def _log_snr_density(cfg: GraspLDMConfig) -> torch.Tensor:
-    """Probabilities of the timesteps 0..T-1 under a uniform density in log SNR: each
-    step's share of the schedule's log-SNR range."""
-    ab = alphas_cumprod(cfg)
-    return (-torch.gradient(torch.log(ab / (1 - ab)))[0]).float()
 
 
 @torch.no_grad()

@@ -46,8 +46,7 @@ from graspapp.errors import ConfigError, InputError
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
 from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from
 from graspapp.models.classifier import GraspClassifier, gripper_points
-from graspapp.models.graspldm import (TIMESTEP_SAMPLING, WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser,
-                                      diffusion_loss)
+from graspapp.models.graspldm import WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
 from graspapp.training.datasets import GraspDataset
 from graspapp.training.trainer import fit, pick_device
 
@@ -84,7 +83,6 @@ class TrainConfig:
     width_weight: float = 1.0
     cache_clouds: int = 16
     ddm_latents: str = "sample"     # the diffusion stages learn z = mu + sigma * eps ("sample", the paper) or mu ("mean")
-    diffusion_timesteps: str = "uniform"  # the diffusion stages' training timesteps: "uniform" (DDPM) or "log_snr"
     standardise_latents: bool = False  # True: diffusion on latents scaled to unit variance per dimension
     classifier_crop: int = 96
     synthetic_negatives: float = 0.25
@@ -133,16 +131,15 @@ class VAEObjective(nn.Module):
 
 
 class DDMObjective(nn.Module):
-    def __init__(self, denoiser: LatentDenoiser, latents: str = "sample", timesteps: str = "uniform"):
+    def __init__(self, denoiser: LatentDenoiser, latents: str = "sample"):
         super().__init__()
-        self.model, self.latents, self.timesteps = denoiser, latents, timesteps
+        self.model, self.latents = denoiser, latents
 
     def forward(self, batch: dict, step: int):
         z = batch["mu"]
         if self.latents == "sample":
             z = z + (0.5 * batch["logvar"]).exp() * torch.randn_like(z)
-        loss = diffusion_loss(self.model, z, batch["shape"], task=batch.get("task"), drop_shape=batch.get("drop_shape"),
-                              timesteps=self.timesteps)
+        loss = diffusion_loss(self.model, z, batch["shape"], task=batch.get("task"), drop_shape=batch.get("drop_shape"))
         return loss, {}
 
 
@@ -337,8 +334,6 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
     if stage in ("ddm", "task"):
         if cfg.ddm_latents not in ("sample", "mean"):
             raise ConfigError(f"ddm_latents must be 'sample' or 'mean', got '{cfg.ddm_latents}'")
-        if cfg.diffusion_timesteps not in TIMESTEP_SAMPLING:
-            raise ConfigError(f"diffusion_timesteps must be one of {TIMESTEP_SAMPLING}, got '{cfg.diffusion_timesteps}'")
         vae, vae_card = load_part(run, "vae")  # refuses an unfinished VAE
         vae.to(device)
         # the VAE's fields from its card (the denoiser must match the VAE it samples for),
@@ -371,7 +366,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
             den.latent_mean.copy_(mu.mean(0))
             den.latent_std.copy_((mu.var(0) + (var.mean(0) if cfg.ddm_latents == "sample" else 0)).sqrt().clamp_min(1e-6))
         task_dropout, shape_dropout = (cfg.task_dropout, 0.0) if stage == "task" else (None, cfg.shape_dropout)
-        return fit(DDMObjective(den, cfg.ddm_latents, cfg.diffusion_timesteps),
+        return fit(DDMObjective(den, cfg.ddm_latents),
                    lambda s, r: _latent_batch(cache, s, r, cfg.seed, sc.batch, task_dropout, shape_dropout),
                    run, stage, meta=meta, **common)
 
