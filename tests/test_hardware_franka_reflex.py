@@ -44,10 +44,11 @@ def test_a_reflex_is_an_outcome_and_recovery_works(tmp_path):
             assert fast.status == "reflex" and "reflex" in fast.detail, fast
             refused = hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05))  # not recovered yet
             assert refused.status == "reflex" and "recover()" in refused.detail, refused
-            tries = []
-            while len(tries) < RECOVERY_TRIES and not (tries and tries[-1].ok):
+            for _ in range(RECOVERY_TRIES):
                 hw.arm.recover()
-                tries.append(hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05)))
-                assert tries[-1].ok or tries[-1].status == "reflex", tries[-1]
-            assert tries[-1].ok, tries
+                slow = hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05))
+                assert slow.ok or slow.status == "reflex", slow
+                if slow.ok:
+                    break
+            assert slow.ok, slow
             assert abs(hw.arm.read_joints()[0] - (q0[0] + 0.1)) < 0.02
