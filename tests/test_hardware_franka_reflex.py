@@ -40,13 +40,16 @@ def test_a_reflex_is_an_outcome_and_recovery_works(tmp_path):
                                          robot.acceleration_limits * scale, robot.jerk_limits * scale, dt=0.004,
                                          joint_names=robot.arm_joints)
 
+            def slow_move():  # 0.1 rad on joint 1 at 5 % of the limits
+                return hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05))
+
             fast = hw.arm.execute(move([0.4, 0, 0, 0, 0, 0, 0], 1.0))
             assert fast.status == "reflex" and "reflex" in fast.detail, fast
-            refused = hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05))  # not recovered yet
+            refused = slow_move()  # not recovered yet
             assert refused.status == "reflex" and "recover()" in refused.detail, refused
             for _ in range(RECOVERY_TRIES):
                 hw.arm.recover()
-                slow = hw.arm.execute(move([0.1, 0, 0, 0, 0, 0, 0], 0.05))
+                slow = slow_move()
                 assert slow.ok or slow.status == "reflex", slow
                 if slow.ok:
                     break
