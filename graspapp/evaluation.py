@@ -13,8 +13,9 @@ with sensor noise. Generated grasps are mapped back to the mesh frame and tested
 data engine's floating-gripper test (``graspapp.labeller``), so every generator is
 scored by the same physics as the training labels.
 
-A generator spec is ``name[:sampler]``: ``graspldm:ddim``, ``graspldm:ddpm``,
-``graspldm:dpmsolver++``, ``graspvae``, ``antipodal``. ``graspvae:recon`` is no generator but
+A generator spec is ``name[:sampler][:option=number ...][@guidance]``: ``graspldm:ddim``,
+``graspldm:ddpm``, ``graspldm:dpmsolver++``, ``graspvae``, ``antipodal``; options are the
+generator's (``graspldm:dpmsolver++:clearance=0``). ``graspvae:recon`` is no generator but
 the ceiling of the learned ones: per cloud, ``grasps`` of the dataset's positives (seeded),
 encoded on that cloud and decoded from their posterior means, what the decoder reaches
 when the latent is right; its gap to ``graspldm``'s success is what the diffusion model loses.
@@ -113,16 +114,26 @@ _CACHE: dict = {}
 
 
 def generator_options(spec: str) -> tuple[str, dict]:
-    """``name[:sampler][@guidance]`` (e.g. ``graspldm:ddim@1``: DDIM without guidance) ->
-    (name, make_generator options)."""
-    spec, _, w = spec.partition("@")
-    name, _, sampler = spec.partition(":")
-    opts = {"sampler": sampler} if sampler else {}
+    """``name[:sampler][:option=number ...][@guidance]`` -> (name, make_generator options); e.g.
+    ``graspldm:ddim@1`` is DDIM without guidance, ``graspldm:dpmsolver++:clearance=0`` the
+    default sampler without the cloud-clearance step."""
+    body, _, w = spec.partition("@")
+    name, *parts = body.split(":")
+    opts: dict = {}
+    for part in parts:
+        key, eq, value = part.partition("=")
+        if not eq:
+            opts["sampler"] = part
+            continue
+        try:
+            opts[key] = float(value)
+        except ValueError:
+            raise InputError(f"'{part}' in '{spec}' is not option=number; write e.g. graspldm:ddim:clearance=0") from None
     if w:
         try:
             opts["guidance"] = float(w)
         except ValueError:
-            raise InputError(f"'{w}' in '{spec}@{w}' is not a guidance scale; write e.g. graspldm:ddim@2") from None
+            raise InputError(f"'{w}' in '{spec}' is not a guidance scale; write e.g. graspldm:ddim@2") from None
     return name, opts
 
 
@@ -130,7 +141,9 @@ def _generator(spec: str, weights: str):
     if (spec, weights) not in _CACHE:
         from graspapp.generators import make_generator
         from graspapp.robots import load_gripper
-        name, opts = ("graspvae", {}) if spec == RECON else generator_options(spec)
+        name, opts = generator_options(spec)
+        if name == "graspvae" and opts.pop("sampler", "recon") != "recon":
+            raise InputError(f"'{spec}': graspvae takes no sampler (graspvae:recon: its reconstructions)")
         if name in ("graspldm", "graspvae"):
             opts["weights"] = weights
         _CACHE[spec, weights] = make_generator(name, gripper=load_gripper("franka_hand"), **opts)
@@ -162,7 +175,7 @@ def _object_success(args) -> dict:
             succ, top1, top10, times = [], [], [], []
             for k, (cloud, R) in enumerate(clouds):
                 t0 = time.perf_counter()
-                if spec == RECON:
+                if spec == RECON or spec.startswith(RECON + ":"):
                     gs = _reconstructed(gen, rec, cloud, R, st.grasps, st.seed * 1000 + k)
                 else:
                     gs = gen.generate(cloud, st.grasps, seed=st.seed * 1000 + k)

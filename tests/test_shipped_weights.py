@@ -56,6 +56,25 @@ def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, 
     assert scores[ok].mean() > scores[~ok].mean() + 0.05, f"holds {scores[ok].mean():.3f} vs drops {scores[~ok].mean():.3f}"
 
 
+def test_clearance_moves_only_grasps_that_touch_the_cloud_and_they_hold_more(box):
+    """With ``clearance`` the decoded grasps that come within 3 mm of the observed box move
+    off it (the rest stay as decoded) and more of them hold."""
+    from graspapp.geometry.gripper import gripper_regions, points_in_grasp_frames
+    from graspapp.perception.cloud import model_input_points
+    clouds, tester = box
+    raw_gen, gen = make_generator("graspldm", GRIPPER), make_generator("graspldm", GRIPPER, clearance=0.003)
+    held = np.zeros(2)
+    for cloud in clouds:
+        raw, cleared = raw_gen.generate(cloud, 50, seed=1), gen.generate(cloud, 50, seed=1)
+        pts = model_input_points(cloud, 1024, 1)  # the points the generator sees
+        touching = [gripper_regions(points_in_grasp_frames(p, pts), GRIPPER, GRIPPER.max_width, margin=0.003)[0].any(1)
+                    for p in (raw.poses, cleared.poses)]
+        same = np.isclose(raw.poses, cleared.poses).all(axis=(1, 2))
+        assert same[~touching[0]].all() and not touching[1][~same].any()
+        held += [np.mean([tester.test(T).success for T in gs.poses]) for gs in (raw, cleared)]
+    assert held[1] > held[0], f"held {held / len(clouds)} (raw, cleared)"
+
+
 def test_shipped_task_model_puts_grasps_in_the_requested_region(box):
     """Classifier-free guidance (w = 2) puts 97-100 % of the grasps where asked on the upright
     box, without guidance 79.5-98 % (README: precision 0.960 with guidance on held-out

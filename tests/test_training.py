@@ -192,6 +192,19 @@ def test_missing_weights_and_bad_options_are_one_line_errors(run):
         make_generator("graspldm", g, weights=str(run), sampler="euler")
     with pytest.raises(InputError, match="guidance must be a number"):
         make_generator("graspldm", g, weights=str(run), guidance=-1.0)
+    with pytest.raises(InputError, match="clearance must be"):
+        make_generator("graspldm", g, weights=str(run), clearance=0.05)
+
+
+def test_generator_specs_name_sampler_options_and_guidance():
+    from graspapp.errors import InputError
+    from graspapp.evaluation import generator_options
+    assert generator_options("graspldm:ddim@1") == ("graspldm", {"sampler": "ddim", "guidance": 1.0})
+    assert generator_options("graspldm:dpmsolver++:clearance=0@2") == \
+        ("graspldm", {"sampler": "dpmsolver++", "clearance": 0.0, "guidance": 2.0})
+    assert generator_options("antipodal") == ("antipodal", {})
+    with pytest.raises(InputError, match="not option=number"):
+        generator_options("graspldm:clearance=wide")
 
 
 def test_shape_guidance_is_the_default_only_where_the_ddm_learnt_it(run, tmp_path):

@@ -20,6 +20,13 @@ model learnt it; each guided step costs two network evaluations. Shape guidance 
 low-noise timesteps t < ``guidance_t_max`` only (default ``SHAPE_GUIDANCE_T_MAX``), task
 guidance on all.
 
+``clearance`` (m; 0: off): each decoded grasp whose open gripper comes closer than that to the
+observed points, or that has none between its fingers, moves to the nearest offset along its
+closing axis (up to 1.5 cm) and back along its approach (up to 3 cm) where neither holds
+(``graspapp.geometry.gripper.clear_of_points``); grasps with no such offset stay as decoded.
+The decoder places grasps about 1 cm from where they belong, and on real shapes most of the
+failures that costs are fingers that start inside the object (docs/experiments.md).
+
 Example::
 
     gen = make_generator("graspldm", gripper=g, sampler="dpmsolver++")
@@ -58,7 +65,8 @@ class LatentGraspGenerator(GraspGenerator):
 
     def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim",
                  steps: int | None = None, task: str | None = None, num_points: int = 1024, threads: int = 1,
-                 diffusion: bool = True, guidance: float | None = None, guidance_t_max: int | None = None):
+                 diffusion: bool = True, guidance: float | None = None, guidance_t_max: int | None = None,
+                 clearance: float = 0.0):
         if sampler not in SAMPLERS:
             raise InputError(f"unknown sampler '{sampler}'; choose one of {', '.join(SAMPLERS)}")
         if task is not None and task not in TASKS:
@@ -84,6 +92,16 @@ class LatentGraspGenerator(GraspGenerator):
             raise InputError(f"guidance_t_max must be a positive whole number of timesteps, got {guidance_t_max}")
         self.guidance = guidance if guidance is not None else (w if learnt else 1.0)
         self.guidance_t_max = guidance_t_max if guidance_t_max is not None else t_max
+        if not (np.isfinite(clearance) and 0 <= clearance <= 0.01):
+            raise InputError(f"clearance must be 0 (off) to 0.01 m, got {clearance}")
+        self.clearance = float(clearance)
+
+    def _cleared(self, points: np.ndarray, poses: np.ndarray) -> np.ndarray:
+        """Decoded poses moved clear of the observed ``points`` (same frame), if ``clearance``."""
+        if not self.clearance:
+            return poses
+        from graspapp.geometry.gripper import clear_of_points
+        return clear_of_points(poses, points, self.model_gripper, self.clearance)[0]
 
     def _shape(self, pts: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
         centroid = pts.mean(axis=0)
@@ -96,13 +114,14 @@ class LatentGraspGenerator(GraspGenerator):
         (NaN: unknown) -> the VAE's decoding of their posterior means: what the decoder can
         reach on this cloud, the ceiling of any sampler's success (``eval success``'s
         ``graspvae:recon``)."""
-        shape, centroid = self._shape(model_input_points(cloud, self.num_points, seed))
+        pts = model_input_points(cloud, self.num_points, seed)
+        shape, centroid = self._shape(pts)
         v = torch.as_tensor(encode_grasps(poses, centroid, self.vae.cfg.grasp_origin), dtype=torch.float32)
         shape = shape.expand(len(v), -1)
         with torch.no_grad():
             mu, _ = self.vae.encode(v, shape, torch.as_tensor(widths, dtype=torch.float32))
             out, width = self.vae.decode(mu, shape)
-        return GraspSet(decode_grasps(out.double().numpy(), centroid, self.vae.cfg.grasp_origin),
+        return GraspSet(self._cleared(pts, decode_grasps(out.double().numpy(), centroid, self.vae.cfg.grasp_origin)),
                         np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width), np.ones(len(v)),
                         cloud.frame, MODEL_GRIPPER)
 
@@ -118,7 +137,8 @@ class LatentGraspGenerator(GraspGenerator):
                 raise InputError("task-conditioned grasps need to know which way is up: pass the observation "
                                  "(its camera pose) or give the cloud in a z-up frame")
             R_up = observation.T_world_cam[:3, :3]
-        shape, centroid = self._shape(model_input_points(cloud, self.num_points, seed) @ R_up.T)
+        pts = model_input_points(cloud, self.num_points, seed) @ R_up.T
+        shape, centroid = self._shape(pts)
         g = torch.Generator().manual_seed(seed)
         with torch.no_grad():
             shape = shape.expand(num_grasps, -1)
@@ -132,7 +152,7 @@ class LatentGraspGenerator(GraspGenerator):
                 z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task,
                                    guidance=self.guidance, guidance_t_max=self.guidance_t_max)
             v, width = self.vae.decode(z, shape)
-        poses = decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin)
+        poses = self._cleared(pts, decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin))
         widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)
         T_cloud_up = np.eye(4)
         T_cloud_up[:3, :3] = R_up.T
@@ -144,12 +164,13 @@ class LatentGraspGenerator(GraspGenerator):
 def _graspldm(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = DEFAULT_SAMPLER,
               steps: int | None = None,
               task: str | None = None, guidance: float | None = None, guidance_t_max: int | None = None,
-              num_points: int = 1024, threads: int = 1) -> LatentGraspGenerator:
+              num_points: int = 1024, threads: int = 1, clearance: float = 0.0) -> LatentGraspGenerator:
     return LatentGraspGenerator(gripper, weights, sampler, steps, task, num_points, threads, diffusion=True,
-                                guidance=guidance, guidance_t_max=guidance_t_max)
+                                guidance=guidance, guidance_t_max=guidance_t_max, clearance=clearance)
 
 
 @register_generator("graspvae")
 def _graspvae(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, num_points: int = 1024,
-              threads: int = 1) -> LatentGraspGenerator:
-    return LatentGraspGenerator(gripper, weights, num_points=num_points, threads=threads, diffusion=False)
+              threads: int = 1, clearance: float = 0.0) -> LatentGraspGenerator:
+    return LatentGraspGenerator(gripper, weights, num_points=num_points, threads=threads, diffusion=False,
+                                clearance=clearance)

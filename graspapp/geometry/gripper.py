@@ -175,3 +175,34 @@ def pads_overlap(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, f
     need = fraction * (min(gripper.pad_z[1], gripper.finger_tip_z) - gripper.pad_z[0])
     near_min, near_max = contact_patches(local, closing, band)
     return (pad_overlap(local, near_min, gripper) >= need) & (pad_overlap(local, near_max, gripper) >= need)
+
+
+def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec, clearance: float,
+                    max_shift: float = 0.015, max_back: float = 0.03, step: float = 0.0025,
+                    min_points: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """Each of the (G, 4, 4) grasps moved to the smallest offset in its own frame, along the
+    closing axis by up to +-``max_shift`` and back against the approach by up to ``max_back``
+    (m, in ``step``s), at which the open gripper keeps ``clearance`` from every one of the
+    (N, 3) ``points`` (same frame) and at least ``min_points`` of them lie between its
+    fingers. A grasp that needs no move stays; one that no offset frees stays too (moved:
+    False). -> (poses, moved (G,) bool)."""
+    xs = np.arange(-max_shift, max_shift + step / 2, step)
+    bs = np.arange(0.0, max_back + step / 2, step)
+    off = np.array([[x, 0.0, -b] for x in xs for b in bs])
+    off = off[np.argsort(np.linalg.norm(off, axis=1), kind="stable")]     # (K, 3), the zero offset first
+    reach_x = gripper.max_width / 2 + gripper.finger_thickness + max_shift + clearance
+    reach_x = max(reach_x, gripper.palm_size[0] / 2 + max_shift + clearance)
+    reach_y = max(gripper.finger_width, gripper.palm_size[1]) / 2 + clearance
+    out, moved = np.array(poses, dtype=float, copy=True), np.zeros(len(poses), bool)
+    for i, local in enumerate(points_in_grasp_frames(out, np.asarray(points, float))):
+        near = local[(np.abs(local[:, 0]) < reach_x) & (np.abs(local[:, 1]) < reach_y)
+                     & (local[:, 2] < gripper.finger_tip_z + clearance) & (local[:, 2] > -clearance - max_back)]
+        for start in range(0, len(off), 16):                                  # nearest offsets first: stop at the first that works
+            shifted = near[None] - off[start:start + 16, None]               # the points seen from each offset
+            body, closing = gripper_regions(shifted, gripper, gripper.max_width, margin=clearance)
+            ok = ~body.any(1) & (closing.sum(1) >= min_points)
+            if ok.any():
+                k = start + int(np.argmax(ok))
+                out[i], moved[i] = out[i] @ make_pose(t=off[k]), k > 0
+                break
+    return out, moved
