@@ -194,15 +194,23 @@ def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec,
     reach_x = max(reach_x, gripper.palm_size[0] / 2 + max_shift + clearance)
     reach_y = max(gripper.finger_width, gripper.palm_size[1]) / 2 + clearance
     out, moved = np.array(poses, dtype=float, copy=True), np.zeros(len(poses), bool)
-    for i, local in enumerate(points_in_grasp_frames(out, np.asarray(points, float))):
+    every = points_in_grasp_frames(out, np.asarray(points, float))
+    body, closing = gripper_regions(every, gripper, gripper.max_width, margin=clearance)
+    for i in np.flatnonzero(body.any(1) | (closing.sum(1) < min_points)):    # the grasps that need a move
+        local = every[i]
         near = local[(np.abs(local[:, 0]) < reach_x) & (np.abs(local[:, 1]) < reach_y)
                      & (local[:, 2] < gripper.finger_tip_z + clearance) & (local[:, 2] > -clearance - max_back)]
-        for start in range(0, len(off), 16):                                  # nearest offsets first: stop at the first that works
-            shifted = near[None] - off[start:start + 16, None]               # the points seen from each offset
-            body, closing = gripper_regions(shifted, gripper, gripper.max_width, margin=clearance)
-            ok = ~body.any(1) & (closing.sum(1) >= min_points)
+        between_any = ((np.abs(near[:, 0]) < gripper.max_width / 2 + max_shift)     # between the fingers at some offset
+                       & (np.abs(near[:, 1]) < gripper.finger_width / 2 + clearance)
+                       & (near[:, 2] > gripper.finger_base_z - clearance - max_back)
+                       & (near[:, 2] < gripper.finger_tip_z + clearance))
+        if between_any.sum() < min_points:
+            continue                                                          # nothing it could close on
+        for start in range(1, len(off), 24):                                  # nearest offsets first: stop at the first that works
+            hit, between = gripper_regions(near[None] - off[start:start + 24, None], gripper, gripper.max_width,
+                                           margin=clearance)
+            ok = ~hit.any(1) & (between.sum(1) >= min_points)
             if ok.any():
-                k = start + int(np.argmax(ok))
-                out[i], moved[i] = out[i] @ make_pose(t=off[k]), k > 0
+                out[i], moved[i] = out[i] @ make_pose(t=off[start + int(np.argmax(ok))]), True
                 break
     return out, moved
