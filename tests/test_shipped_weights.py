@@ -57,12 +57,13 @@ def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, 
 
 
 def test_clearance_moves_only_grasps_that_touch_the_cloud_and_they_hold_more(box):
-    """With ``clearance`` the decoded grasps that come within 3 mm of the observed box move
-    off it (the rest stay as decoded) and more of them hold."""
+    """With ``clearance`` (the default) the decoded grasps that come within 3 mm of the
+    observed box move off it (the rest stay as decoded) and more of them hold than with
+    ``clearance=0``."""
     from graspapp.geometry.gripper import gripper_regions, points_in_grasp_frames
     from graspapp.perception.cloud import model_input_points
     clouds, tester = box
-    raw_gen, gen = make_generator("graspldm", GRIPPER), make_generator("graspldm", GRIPPER, clearance=0.003)
+    raw_gen, gen = make_generator("graspldm", GRIPPER, clearance=0.0), make_generator("graspldm", GRIPPER)
     held = np.zeros(2)
     for cloud in clouds:
         raw, cleared = raw_gen.generate(cloud, 50, seed=1), gen.generate(cloud, 50, seed=1)

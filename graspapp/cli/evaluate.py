@@ -40,7 +40,8 @@ def add_parser(sub) -> None:
         q.add_argument("--out", type=Path, default=None, help="folder for summary.json")
         if name != "task":
             q.add_argument("--generators", default=DEFAULT_SPECS,
-                           help="comma list of name[:sampler][@guidance], e.g. graspldm:ddim@1 (no guidance); "
+                           help="comma list of name[:sampler][:option=number ...][@guidance], e.g. graspldm:ddim@1 "
+                                "(no guidance), graspldm:dpmsolver++:clearance=0.003; "
                                 "graspvae:recon: the VAE's reconstructions of dataset positives, the learned "
                                 "generators' ceiling")
         if name == "success":
@@ -109,7 +110,8 @@ def run(args) -> int:
         n, dropped = summary["objects"], summary["filtered_out"]
         print(f"{st.clouds} {st.view} clouds x {st.grasps} grasps; all {n} objects, and the {n - dropped} the paper's "
               f"filter keeps (dataset success >= 25 %)")
-        print(f"{'generator':22s} {'objects':>8s} {'median':>7s} {'IQR':>13s} {'mean':>6s} {'top-1':>6s} {'top-10':>7s} "
+        w = max([22, *map(len, specs)])
+        print(f"{'generator':{w}s} {'objects':>8s} {'median':>7s} {'IQR':>13s} {'mean':>6s} {'top-1':>6s} {'top-10':>7s} "
               f"{'gen ms':>7s}")
         for table, label in (("generators", "all"), ("generators_filtered", "filtered")):
             for spec, g in summary[table].items():
@@ -117,7 +119,7 @@ def run(args) -> int:
                     continue
                 t1 = f"{g['top1']:.3f}" if g["top1"] is not None else "-"
                 t10 = f"{g['top10']:.3f}" if g["top10"] is not None else "-"
-                print(f"{spec:22s} {label:>8s} {g['median']:7.3f} {g['q25']:6.3f}-{g['q75']:.3f} {g['mean']:6.3f} "
+                print(f"{spec:{w}s} {label:>8s} {g['median']:7.3f} {g['q25']:6.3f}-{g['q75']:.3f} {g['mean']:6.3f} "
                       f"{t1:>6s} {t10:>7s} {g['generate_s_median'] * 1000:7.1f}")
     elif args.eval == "emd":
         summary = emd_eval(args.data, specs, st, args.objects, args.resamples, progress)

@@ -20,12 +20,13 @@ model learnt it; each guided step costs two network evaluations. Shape guidance 
 low-noise timesteps t < ``guidance_t_max`` only (default ``SHAPE_GUIDANCE_T_MAX``), task
 guidance on all.
 
-``clearance`` (m; 0: off): each decoded grasp whose open gripper comes closer than that to the
-observed points, or that has none between its fingers, moves to the nearest offset along its
-closing axis (up to 1.5 cm) and back along its approach (up to 3 cm) where neither holds
-(``graspapp.geometry.gripper.clear_of_points``); grasps with no such offset stay as decoded.
-The decoder places grasps about 1 cm from where they belong, and on real shapes most of the
-failures that costs are fingers that start inside the object (docs/experiments.md).
+``clearance`` (m; default ``DEFAULT_CLEARANCE``, 0: off): each decoded grasp whose open
+gripper comes closer than that to the observed points, or that has none between its fingers,
+moves to the nearest offset along its closing axis (up to 1.5 cm) and back along its approach
+(up to 3 cm) where neither holds (``graspapp.geometry.gripper.clear_of_points``); grasps with
+no such offset stay as decoded. The decoder places grasps about 1 cm from where they belong,
+and on real shapes most of the failures that costs are fingers that start inside the object
+(docs/experiments.md).
 
 Example::
 
@@ -57,6 +58,10 @@ MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are fo
 TASK_GUIDANCE = 2.0  # classifier-free guidance scale of task sampling (README: precision by scale)
 SHAPE_GUIDANCE = 3.0  # classifier-free guidance scale on the shape (README: success and EMD by scale)
 SHAPE_GUIDANCE_T_MAX = 300  # ... applied on timesteps t < 300 only: as good as all 1000, at 30 % of the cost
+# Decoded grasps moved 3 mm clear of the observed cloud: on the real-shape development set the
+# shipped weights' single-view success goes from 0.635 to 0.725 (DPM-Solver++), 7 objects better
+# and 1 worse; the pick benchmark is unchanged within its noise (docs/benchmarks.md).
+DEFAULT_CLEARANCE = 0.003
 
 
 class LatentGraspGenerator(GraspGenerator):
@@ -66,7 +71,7 @@ class LatentGraspGenerator(GraspGenerator):
     def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim",
                  steps: int | None = None, task: str | None = None, num_points: int = 1024, threads: int = 1,
                  diffusion: bool = True, guidance: float | None = None, guidance_t_max: int | None = None,
-                 clearance: float = 0.0):
+                 clearance: float = DEFAULT_CLEARANCE):
         if sampler not in SAMPLERS:
             raise InputError(f"unknown sampler '{sampler}'; choose one of {', '.join(SAMPLERS)}")
         if task is not None and task not in TASKS:
@@ -164,13 +169,13 @@ class LatentGraspGenerator(GraspGenerator):
 def _graspldm(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = DEFAULT_SAMPLER,
               steps: int | None = None,
               task: str | None = None, guidance: float | None = None, guidance_t_max: int | None = None,
-              num_points: int = 1024, threads: int = 1, clearance: float = 0.0) -> LatentGraspGenerator:
+              num_points: int = 1024, threads: int = 1, clearance: float = DEFAULT_CLEARANCE) -> LatentGraspGenerator:
     return LatentGraspGenerator(gripper, weights, sampler, steps, task, num_points, threads, diffusion=True,
                                 guidance=guidance, guidance_t_max=guidance_t_max, clearance=clearance)
 
 
 @register_generator("graspvae")
 def _graspvae(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, num_points: int = 1024,
-              threads: int = 1, clearance: float = 0.0) -> LatentGraspGenerator:
+              threads: int = 1, clearance: float = DEFAULT_CLEARANCE) -> LatentGraspGenerator:
     return LatentGraspGenerator(gripper, weights, num_points=num_points, threads=threads, diffusion=False,
                                 clearance=clearance)
