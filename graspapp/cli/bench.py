@@ -140,14 +140,15 @@ def run_sampling(args) -> int:
         row["guidance"] = gen.guidance if base == "graspldm" else None
         row["success_median"] = success.get(spec, {}).get("median")
         rows.append(row)
-        print(f"{name:12s} 100: {row['100_s'] * 1000:8.1f} ms   1000: {row['1000_s'] * 1000:8.1f} ms", flush=True)
-    print(f"\n{'sampler':15s} {'steps':>6s} {'guidance':>8s} {'100 grasps':>11s} {'1000 grasps':>12s} {'success':>8s}   "
+        print(f"{name:24s} 100: {row['100_s'] * 1000:8.1f} ms   1000: {row['1000_s'] * 1000:8.1f} ms", flush=True)
+    w = max([15, *(len(row["sampler"]) for row in rows)])
+    print(f"\n{'sampler':{w}s} {'steps':>6s} {'guidance':>8s} {'100 grasps':>11s} {'1000 grasps':>12s} {'success':>8s}   "
           f"(median of {args.repeats}, {args.threads} thread(s), encoding included)")
     steps = {"graspvae": 0, "ddpm": 1000, "ddim": 100}
     for row in rows:
         sc = f"{row['success_median']:.3f}" if row["success_median"] is not None else "-"
-        w = f"{row['guidance']:g}" if row["guidance"] is not None else "-"
-        print(f"{row['sampler']:15s} {steps.get(row['sampler'].partition('@')[0], 10):6d} {w:>8s} "
+        g = f"{row['guidance']:g}" if row["guidance"] is not None else "-"
+        print(f"{row['sampler']:{w}s} {steps.get(row['sampler'].split('@')[0].split(':')[0], 10):6d} {g:>8s} "
               f"{row['100_s']:10.3f}s {row['1000_s']:11.3f}s {sc:>8s}")
     out = args.out or Path("out") / time.strftime("bench-sampling-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)

@@ -52,7 +52,7 @@ SAMPLERS = ("ddpm", "ddim", "dpmsolver++", "unipc")
 # The default: DPM-Solver++ with 10 steps matches DDIM-100's success (shipped weights, single
 # view, median: 0.848 against 0.855 on held-out procedural objects, 0.632 against 0.620 on the
 # real-shape development set; full cloud 0.912 against 0.908) at a fifth of the time
-# (22 against 107 ms for 100 grasps): docs/benchmarks.md.
+# (22 against 107 ms for 100 grasps, without the clearance step): docs/benchmarks.md.
 DEFAULT_SAMPLER = "dpmsolver++"
 MODEL_GRIPPER = "franka_hand"  # the gripper the shipped data and weights are for
 TASK_GUIDANCE = 2.0  # classifier-free guidance scale of task sampling (README: precision by scale)
