@@ -69,6 +69,28 @@ def test_trial(tmp_path):
         other.stderr, other.stderr
 
 
+def test_a_changed_code_default_refuses_to_resume(tmp_path, monkeypatch):
+    """A run folder keeps the options of the backends in use with their code defaults: once a
+    default changes (here GraspLDM's clearance), the folder is refused, naming the key, instead
+    of resumed with trials of the old behaviour."""
+    from graspapp.cli.common import config_toml
+    from graspapp.cli.trial import result_config
+    from graspapp.config import from_dict
+    from graspapp.errors import ConfigError
+    from graspapp.execution.runlog import RunLog
+    from graspapp.generators.base import REGISTRY
+    from graspapp.pipeline import PipelineConfig
+    cfg = from_dict(PipelineConfig, {})
+    assert result_config(cfg)["generator"]["options"]["graspldm"]["clearance"] == 0.003
+    RunLog(tmp_path, result_config(cfg), config_toml(cfg))
+    RunLog(tmp_path, result_config(cfg), config_toml(cfg))          # the same code: resumes
+    options = REGISTRY.options
+    monkeypatch.setattr(REGISTRY, "options",
+                        lambda name: options(name) | ({"clearance": 0.0} if name == "graspldm" else {}))
+    with pytest.raises(ConfigError, match=r"generator\.options\.graspldm\.clearance 0\.003 -> 0\.0"):
+        RunLog(tmp_path, result_config(cfg), config_toml(cfg))
+
+
 def _labels(folder: Path) -> dict:
     return {h5.name: read_acronym(h5).qualities["object_in_gripper"].tolist()
             for h5 in sorted((folder / "grasps").glob("*.h5"))}

@@ -111,9 +111,17 @@ def run(args) -> int:
 
 def result_config(cfg) -> dict:
     """The resolved config as the run folder keeps it: everything that can change a result
-    (the GUI window does not)."""
+    (the GUI window does not). The backends in use carry all their options, their code
+    defaults included, so a folder made before a default changed refuses to resume instead
+    of mixing trials of the two."""
+    from graspapp.generators.base import REGISTRY as GENERATORS
+    from graspapp.ranking.rankers import REGISTRY as RANKERS
     d = to_dict(cfg)
     d["sim"].pop("gui", None)
     if cfg.generator.fallback_backend is None:  # "" or the generator itself: the same runs
         d["generator"].pop("fallback")
+    for section, registry, used in (("generator", GENERATORS, [cfg.generator.name, cfg.generator.fallback_backend]),
+                                    ("ranking", RANKERS, [cfg.ranking.name])):
+        given = d[section]["options"]
+        d[section]["options"] = {**given, **{n: {**registry.options(n), **given.get(n, {})} for n in used if n}}
     return d

@@ -64,7 +64,8 @@ class RunLog:
                 diff = sorted(k for k in a.keys() | b.keys() if a.get(k, "unset") != b.get(k, "unset"))
                 shown = ", ".join(f"{k} {a.get(k, 'unset')} -> {b.get(k, 'unset')}" for k in diff[:8])
                 raise ConfigError(f"'{folder}' holds trials of another config ({shown}); rerun with that config "
-                                  "to resume, or use another --out")
+                                  "to resume (a default that changed since: pass its old value with --set), "
+                                  "or use another --out")
         else:
             _atomic_write(saved, json.dumps(config, indent=1, sort_keys=True))
             _atomic_write(folder / "config.toml", config_text)
