@@ -190,8 +190,7 @@ def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec,
     bs = np.arange(0.0, max_back + step / 2, step)
     off = np.array([[x, 0.0, -b] for x in xs for b in bs])
     off = off[np.argsort(np.linalg.norm(off, axis=1), kind="stable")]     # (K, 3), the zero offset first
-    reach_x = gripper.max_width / 2 + gripper.finger_thickness + max_shift + clearance
-    reach_x = max(reach_x, gripper.palm_size[0] / 2 + max_shift + clearance)
+    reach_x = max(gripper.max_width / 2 + gripper.finger_thickness, gripper.palm_size[0] / 2) + max_shift + clearance
     reach_y = max(gripper.finger_width, gripper.palm_size[1]) / 2 + clearance
     out, moved = np.array(poses, dtype=float, copy=True), np.zeros(len(poses), bool)
     every = points_in_grasp_frames(out, np.asarray(points, float))
