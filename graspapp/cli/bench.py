@@ -123,16 +123,18 @@ def run_sampling(args) -> int:
     pts[:, 0] = 0.03
     cloud = PointCloud(pts, "bench")
     success = json.loads(args.success.read_text())["generators"] if args.success else {}
-    rows = []
+    rows, steps = [], {}
     for name in args.samplers.split(","):
         spec = "graspvae" if name == "graspvae" else f"graspldm:{name}"
         base, opts = generator_options(spec)
         gen = make_generator(base, gripper, weights=args.weights, threads=args.threads, **opts)
         gen.generate(cloud, 10, seed=0)  # warm-up (imports, allocator)
+        kind = opts.get("sampler", base)  # graspvae, ddpm, ddim, dpmsolver++, unipc
+        steps[name] = {"graspvae": 0, "ddpm": 1000, "ddim": 100}.get(kind, 10)
         row = {"sampler": name}
         for n in (100, 1000):
             ts = []
-            for r in range(args.repeats if n == 100 or name != "ddpm" else max(1, args.repeats // 2)):
+            for r in range(args.repeats if n == 100 or kind != "ddpm" else max(1, args.repeats // 2)):
                 t0 = time.perf_counter()
                 gen.generate(cloud, n, seed=r)
                 ts.append(time.perf_counter() - t0)
@@ -144,11 +146,10 @@ def run_sampling(args) -> int:
     w = max([15, *(len(row["sampler"]) for row in rows)])
     print(f"\n{'sampler':{w}s} {'steps':>6s} {'guidance':>8s} {'100 grasps':>11s} {'1000 grasps':>12s} {'success':>8s}   "
           f"(median of {args.repeats}, {args.threads} thread(s), encoding included)")
-    steps = {"graspvae": 0, "ddpm": 1000, "ddim": 100}
     for row in rows:
         sc = f"{row['success_median']:.3f}" if row["success_median"] is not None else "-"
         g = f"{row['guidance']:g}" if row["guidance"] is not None else "-"
-        print(f"{row['sampler']:{w}s} {steps.get(row['sampler'].split('@')[0].split(':')[0], 10):6d} {g:>8s} "
+        print(f"{row['sampler']:{w}s} {steps[row['sampler']]:6d} {g:>8s} "
               f"{row['100_s']:10.3f}s {row['1000_s']:11.3f}s {sc:>8s}")
     out = args.out or Path("out") / time.strftime("bench-sampling-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)

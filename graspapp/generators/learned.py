@@ -42,6 +42,7 @@ import torch
 from graspapp.errors import InputError
 from graspapp.generators.base import GraspGenerator, register_generator
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, decode_grasps, encode_grasps
+from graspapp.geometry.gripper import clear_of_points
 from graspapp.models.checkpoint import DEFAULT_WEIGHTS, load_models, resolve_weights
 from graspapp.perception.cloud import model_input_points
 from graspapp.robots import GripperSpec, load_gripper
@@ -105,7 +106,6 @@ class LatentGraspGenerator(GraspGenerator):
         """Decoded poses moved clear of the observed ``points`` (same frame), if ``clearance``."""
         if not self.clearance:
             return poses
-        from graspapp.geometry.gripper import clear_of_points
         return clear_of_points(poses, points, self.model_gripper, self.clearance)[0]
 
     def _shape(self, pts: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
