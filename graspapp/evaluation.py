@@ -100,7 +100,7 @@ def eval_clouds(mesh: trimesh.Trimesh, view: str, n: int, rng: np.random.Generat
             pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=0.01, max_nn=30))
             pc.orient_normals_towards_camera_location(T[:3, 3])
             normals = np.asarray(pc.normals)
-        out.append((PointCloud(pts @ R.T, "eval", normals @ R.T), R))
+        out.append((PointCloud(pts @ R.T, "eval", normals @ R.T, None if view == "full" else R @ T[:3, 3]), R))
     return out
 
 

@@ -157,17 +157,22 @@ class RGBDFrame:
 
 @dataclass(frozen=True)
 class PointCloud:
-    """points: (N, 3) metres in ``frame``; normals: optional (N, 3) unit vectors."""
+    """points: (N, 3) metres in ``frame``; normals: optional (N, 3) unit vectors;
+    viewpoint: optional (3,) metres in ``frame``, the sensor origin of a cloud that is one
+    view (the camera frame's origin for a depth image; unknown: None)."""
 
     points: np.ndarray
     frame: str
     normals: np.ndarray | None = None
+    viewpoint: np.ndarray | None = None
 
     def __post_init__(self):
         object.__setattr__(self, "points", _array(self.points, "points", (None, 3)))
         if self.normals is not None:
             n = _array(self.normals, "normals", (len(self.points), 3))
             object.__setattr__(self, "normals", n)
+        if self.viewpoint is not None:
+            object.__setattr__(self, "viewpoint", _array(self.viewpoint, "viewpoint", (3,)))
 
     def __len__(self) -> int:
         return len(self.points)
@@ -180,7 +185,8 @@ class PointCloud:
         """Express in ``frame``, given T_new_old mapping the current frame into it."""
         R, t = T_new_old[:3, :3], T_new_old[:3, 3]
         normals = None if self.normals is None else self.normals @ R.T
-        return PointCloud(self.points @ R.T + t, frame, normals)
+        viewpoint = None if self.viewpoint is None else R @ self.viewpoint + t
+        return PointCloud(self.points @ R.T + t, frame, normals, viewpoint)
 
 
 @dataclass(frozen=True)

@@ -3,8 +3,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from graspapp.errors import InputError
-from graspapp.geometry.gripper import (change_gripper, clear_of_points, contact_patches, from_convention,
-                                       grasp_centres, gripper_regions, pad_overlap, pads_overlap,
+from graspapp.geometry.gripper import (CLEAR, MOVED, STUCK, change_gripper, clear_of_points, contact_patches,
+                                       from_convention, grasp_centres, gripper_regions, pad_overlap, pads_overlap,
                                        points_in_grasp_frames)
 from graspapp.geometry.se3 import check_pose, invert, is_rigid, look_at, make_pose, pose_from_pos_quat, pose_to_pos_quat
 from graspapp.robots import load_gripper
@@ -94,8 +94,8 @@ def test_clear_of_points_moves_a_grasp_off_the_cloud_by_the_smallest_offset():
     base = make_pose(R, [0.1, 0.2, 0.3])
     pts = block @ R.T + base[:3, 3]                                  # the block in the grasp's frame
     off = base @ make_pose(t=[0.025, 0.0, 0.0])
-    poses, moved = clear_of_points(np.stack([base, off]), pts, g, 0.003)
-    assert moved.tolist() == [False, True] and np.allclose(poses[0], base)
+    poses, state = clear_of_points(np.stack([base, off]), pts, g, 0.003)
+    assert state.tolist() == [CLEAR, MOVED] and np.allclose(poses[0], base)
     assert np.allclose(poses[1, :3, :3], R)
     shift = (invert(off) @ poses[1])[:3, 3]                          # in the grasp's own frame
     needed = 0.025 - (g.max_width / 2 - 0.02 - 0.003)                # the finger's inner face 3 mm off the block
@@ -103,8 +103,8 @@ def test_clear_of_points_moves_a_grasp_off_the_cloud_by_the_smallest_offset():
     body, closing = gripper_regions(points_in_grasp_frames(poses[1:], pts), g, g.max_width, margin=0.003)
     assert not body.any() and closing.sum() >= 5
     wide = np.c_[xs.ravel() * 3, ys.ravel(), zs.ravel()] @ R.T + base[:3, 3]   # 12 cm across
-    same, moved = clear_of_points(base[None], wide, g, 0.003)
-    assert not moved[0] and np.allclose(same[0], base)
+    same, state = clear_of_points(base[None], wide, g, 0.003)
+    assert state.tolist() == [STUCK] and np.allclose(same[0], base)
 
 
 def test_pads_overlap_needs_both_fingers_on_the_object():

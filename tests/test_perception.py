@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from graspapp.errors import InputError
-from graspapp.perception import PerceptionConfig, observation_to_cloud, support_columns
+from graspapp.perception import PerceptionConfig, mirrored_far_side, observation_to_cloud, support_columns
 from graspapp.types import Observation
 
 
@@ -45,6 +45,25 @@ def test_support_columns_fill_the_unseen_side_inside_the_box(box_scene):
     assert far_low(seen) == 0 and far_low(cols) > 10
     assert cols[:, 2].min() >= 0.004 - 1e-9  # the clearance above the support
     assert support_columns(np.zeros((0, 3)), 0.0).shape == (0, 3)
+
+
+def test_the_mirrored_far_side_lies_on_the_hidden_faces_of_the_box(box_scene):
+    """The camera sees the box's top and two sides; their reflection through the centre the
+    view allows lies on the box (within a few mm), behind what was seen, and reaches the two
+    hidden sides down to the support."""
+    obs, half, centre = box_scene
+    cloud = observation_to_cloud(obs).cloud_world
+    assert np.allclose(cloud.viewpoint, obs.T_world_cam[:3, 3])   # the camera's origin, carried to the world frame
+    far = mirrored_far_side(cloud.points, cloud.viewpoint)
+    assert len(far) > 0.8 * len(cloud)
+    d = box_surface_distance(far, half, centre)
+    assert np.median(d) < 0.004 and np.percentile(d, 90) < 0.01
+    far_low = lambda p: ((p[:, 0] > half[0] - 0.006) & (p[:, 2] < centre[2])).sum()
+    assert far_low(cloud.points) == 0 and far_low(far) > 10
+    assert far[:, 2].min() > -0.005                               # not through the support
+    assert mirrored_far_side(np.zeros((0, 3)), np.zeros(3)).shape == (0, 3)
+    with pytest.raises(InputError, match="viewpoint lies at the cloud's centroid"):
+        mirrored_far_side(np.eye(3), np.full(3, 1 / 3))
 
 
 def test_camera_and_world_clouds_agree(box_scene):

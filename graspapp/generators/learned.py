@@ -42,9 +42,9 @@ import torch
 from graspapp.errors import InputError
 from graspapp.generators.base import GraspGenerator, register_generator
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE, decode_grasps, encode_grasps
-from graspapp.geometry.gripper import clear_of_points
+from graspapp.geometry.gripper import CLEAR, clear_of_points
 from graspapp.models.checkpoint import DEFAULT_WEIGHTS, load_models, resolve_weights
-from graspapp.perception.cloud import model_input_points
+from graspapp.perception.cloud import mirrored_far_side, model_input_points
 from graspapp.robots import GripperSpec, load_gripper
 from graspapp.types import GraspSet, Observation, PointCloud
 
@@ -72,7 +72,7 @@ class LatentGraspGenerator(GraspGenerator):
     def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim",
                  steps: int | None = None, task: str | None = None, num_points: int = 1024, threads: int = 1,
                  diffusion: bool = True, guidance: float | None = None, guidance_t_max: int | None = None,
-                 clearance: float = DEFAULT_CLEARANCE):
+                 clearance: float = DEFAULT_CLEARANCE, mirror: bool = False, oversample: float = 1.0):
         if sampler not in SAMPLERS:
             raise InputError(f"unknown sampler '{sampler}'; choose one of {', '.join(SAMPLERS)}")
         if task is not None and task not in TASKS:
@@ -100,13 +100,22 @@ class LatentGraspGenerator(GraspGenerator):
         self.guidance_t_max = guidance_t_max if guidance_t_max is not None else t_max
         if not (np.isfinite(clearance) and 0 <= clearance <= 0.01):
             raise InputError(f"clearance must be 0 (off) to 0.01 m, got {clearance}")
-        self.clearance = float(clearance)
+        self.clearance, self.mirror = float(clearance), bool(mirror)
+        if not (np.isfinite(oversample) and 1 <= oversample <= 8):
+            raise InputError(f"oversample must be 1 (off) to 8, got {oversample}")
+        if oversample > 1 and not self.clearance:
+            raise InputError("oversample keeps the grasps that are clear of the cloud; it needs clearance > 0")
+        self.oversample = float(oversample)
 
-    def _cleared(self, points: np.ndarray, poses: np.ndarray) -> np.ndarray:
-        """Decoded poses moved clear of the observed ``points`` (same frame), if ``clearance``."""
+    def _cleared(self, points: np.ndarray, poses: np.ndarray, viewpoint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Decoded poses moved clear of the observed ``points`` (same frame), if ``clearance``;
+        with ``mirror`` and a ``viewpoint``, clear of the mirrored far side too. -> (poses,
+        ``clear_of_points`` state)."""
         if not self.clearance:
-            return poses
-        return clear_of_points(poses, points, self.model_gripper, self.clearance)[0]
+            return poses, np.full(len(poses), CLEAR)
+        if self.mirror and viewpoint is not None:
+            points = np.r_[points, mirrored_far_side(points, viewpoint)]
+        return clear_of_points(poses, points, self.model_gripper, self.clearance)
 
     def _shape(self, pts: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
         centroid = pts.mean(axis=0)
@@ -126,7 +135,8 @@ class LatentGraspGenerator(GraspGenerator):
         with torch.no_grad():
             mu, _ = self.vae.encode(v, shape, torch.as_tensor(widths, dtype=torch.float32))
             out, width = self.vae.decode(mu, shape)
-        return GraspSet(self._cleared(pts, decode_grasps(out.double().numpy(), centroid, self.vae.cfg.grasp_origin)),
+        return GraspSet(self._cleared(pts, decode_grasps(out.double().numpy(), centroid, self.vae.cfg.grasp_origin),
+                                      cloud.viewpoint)[0],
                         np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width), np.ones(len(v)),
                         cloud.frame, MODEL_GRIPPER)
 
@@ -145,11 +155,12 @@ class LatentGraspGenerator(GraspGenerator):
         pts = model_input_points(cloud, self.num_points, seed) @ R_up.T
         shape, centroid = self._shape(pts)
         g = torch.Generator().manual_seed(seed)
+        drawn = int(np.ceil(self.oversample * num_grasps))
         with torch.no_grad():
-            shape = shape.expand(num_grasps, -1)
-            task = (torch.full((num_grasps,), TASKS.index(self.task)) if self.task else None)
+            shape = shape.expand(drawn, -1)
+            task = (torch.full((drawn,), TASKS.index(self.task)) if self.task else None)
             if not self.diffusion:
-                z = torch.randn((num_grasps, self.vae.cfg.latent_dim), generator=g)
+                z = torch.randn((drawn, self.vae.cfg.latent_dim), generator=g)
             elif self.sampler == "ddim":
                 z = ddim_sample(self.denoiser, shape, self.steps or 100, generator=g, task=task, guidance=self.guidance,
                                 guidance_t_max=self.guidance_t_max)
@@ -157,8 +168,11 @@ class LatentGraspGenerator(GraspGenerator):
                 z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task,
                                    guidance=self.guidance, guidance_t_max=self.guidance_t_max)
             v, width = self.vae.decode(z, shape)
-        poses = self._cleared(pts, decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin))
-        widths = np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width)
+        viewpoint = None if cloud.viewpoint is None else R_up @ cloud.viewpoint
+        poses, state = self._cleared(pts, decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin),
+                                     viewpoint)
+        keep = np.argsort(state, kind="stable")[:num_grasps] if drawn > num_grasps else slice(None)  # clear ones first
+        poses, widths = poses[keep], np.clip(width.double().numpy()[keep], 0.0, self.model_gripper.max_width)
         T_cloud_up = np.eye(4)
         T_cloud_up[:3, :3] = R_up.T
         grasps = GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
@@ -169,13 +183,16 @@ class LatentGraspGenerator(GraspGenerator):
 def _graspldm(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = DEFAULT_SAMPLER,
               steps: int | None = None,
               task: str | None = None, guidance: float | None = None, guidance_t_max: int | None = None,
-              num_points: int = 1024, threads: int = 1, clearance: float = DEFAULT_CLEARANCE) -> LatentGraspGenerator:
+              num_points: int = 1024, threads: int = 1, clearance: float = DEFAULT_CLEARANCE,
+              mirror: bool = False, oversample: float = 1.0) -> LatentGraspGenerator:
     return LatentGraspGenerator(gripper, weights, sampler, steps, task, num_points, threads, diffusion=True,
-                                guidance=guidance, guidance_t_max=guidance_t_max, clearance=clearance)
+                                guidance=guidance, guidance_t_max=guidance_t_max, clearance=clearance, mirror=mirror,
+                                oversample=oversample)
 
 
 @register_generator("graspvae")
 def _graspvae(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, num_points: int = 1024,
-              threads: int = 1, clearance: float = DEFAULT_CLEARANCE) -> LatentGraspGenerator:
+              threads: int = 1, clearance: float = DEFAULT_CLEARANCE, mirror: bool = False,
+              oversample: float = 1.0) -> LatentGraspGenerator:
     return LatentGraspGenerator(gripper, weights, num_points=num_points, threads=threads, diffusion=False,
-                                clearance=clearance)
+                                clearance=clearance, mirror=mirror, oversample=oversample)

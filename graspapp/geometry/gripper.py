@@ -177,6 +177,9 @@ def pads_overlap(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, f
     return (pad_overlap(local, near_min, gripper) >= need) & (pad_overlap(local, near_max, gripper) >= need)
 
 
+CLEAR, MOVED, STUCK = 0, 1, 2   # clear_of_points' states of a grasp
+
+
 def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec, clearance: float,
                     max_shift: float = 0.015, max_back: float = 0.03, step: float = 0.0025,
                     min_points: int = 5) -> tuple[np.ndarray, np.ndarray]:
@@ -184,32 +187,51 @@ def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec,
     closing axis by up to +-``max_shift`` and back against the approach by up to ``max_back``
     (m, in ``step``s), at which the open gripper keeps ``clearance`` from every one of the
     (N, 3) ``points`` (same frame) and at least ``min_points`` of them lie between its
-    fingers. A grasp that needs no move stays; one that no offset frees stays too (moved:
-    False). -> (poses, moved (G,) bool)."""
+    fingers. A grasp that needs no move stays; one that no offset frees stays too.
+    -> (poses, state (G,) int: ``CLEAR`` as given, ``MOVED`` or ``STUCK``).
+
+    Every offset at once: a point blocks the offsets (dx, back) that put it in a finger or
+    the palm (boxes in that plane, as the gripper's volume is boxes along x and z), and counts
+    for those that put it between the fingers; the boxes of all points are summed on the
+    grid of offsets (2-d prefix sums), the same tests as ``gripper_regions``."""
     xs = np.arange(-max_shift, max_shift + step / 2, step)
     bs = np.arange(0.0, max_back + step / 2, step)
-    off = np.array([[x, 0.0, -b] for x in xs for b in bs])
-    off = off[np.argsort(np.linalg.norm(off, axis=1), kind="stable")]     # (K, 3), the zero offset first
-    reach_x = max(gripper.max_width / 2 + gripper.finger_thickness, gripper.palm_size[0] / 2) + max_shift + clearance
-    reach_y = max(gripper.finger_width, gripper.palm_size[1]) / 2 + clearance
-    out, moved = np.array(poses, dtype=float, copy=True), np.zeros(len(poses), bool)
-    every = points_in_grasp_frames(out, np.asarray(points, float))
-    body, closing = gripper_regions(every, gripper, gripper.max_width, margin=clearance)
-    for i in np.flatnonzero(body.any(1) | (closing.sum(1) < min_points)):    # the grasps that need a move
-        local = every[i]
-        near = local[(np.abs(local[:, 0]) < reach_x) & (np.abs(local[:, 1]) < reach_y)
-                     & (local[:, 2] < gripper.finger_tip_z + clearance) & (local[:, 2] > -clearance - max_back)]
-        between_any = ((np.abs(near[:, 0]) < gripper.max_width / 2 + max_shift)     # between the fingers at some offset
-                       & (np.abs(near[:, 1]) < gripper.finger_width / 2 + clearance)
-                       & (near[:, 2] > gripper.finger_base_z - clearance - max_back)
-                       & (near[:, 2] < gripper.finger_tip_z + clearance))
-        if between_any.sum() < min_points:
-            continue                                                          # nothing it could close on
-        for start in range(1, len(off), 24):                                  # nearest offsets first: stop at the first that works
-            hit, between = gripper_regions(near[None] - off[start:start + 24, None], gripper, gripper.max_width,
-                                           margin=clearance)
-            ok = ~hit.any(1) & (between.sum(1) >= min_points)
-            if ok.any():
-                out[i], moved[i] = out[i] @ make_pose(t=off[start + int(np.argmax(ok))]), True
-                break
-    return out, moved
+    m, half, t = clearance, gripper.max_width / 2, gripper.finger_thickness
+    fw = gripper.finger_width / 2 + m
+    px, py = gripper.palm_size[0] / 2 + m, gripper.palm_size[1] / 2 + m
+    local = points_in_grasp_frames(np.asarray(poses, float), np.asarray(points, float))
+    G, nx, nb = len(local), len(xs), len(bs)
+    g, n = np.nonzero((np.abs(local[..., 1]) < max(fw, py)) & (local[..., 2] < gripper.finger_tip_z + m)
+                      & (local[..., 2] > -m - max_back) & (np.abs(local[..., 0]) < half + t + m + max_shift))
+    x, y, z = local[g, n, 0], np.abs(local[g, n, 1]), local[g, n, 2]
+
+    def boxes(sel, dx_lo, dx_hi, b_lo, b_hi):   # flat prefix-sum corners of the offset boxes dx in (lo, hi), back in (lo, hi)
+        i0, i1 = np.searchsorted(xs, dx_lo[sel], "right"), np.searchsorted(xs, dx_hi[sel], "left")
+        j0, j1 = np.searchsorted(bs, b_lo[sel], "right"), np.searchsorted(bs, b_hi[sel], "left")
+        base = g[sel] * (nx + 1) * (nb + 1)
+        ok = (i0 < i1) & (j0 < j1)
+        idx = [base + i * (nb + 1) + j for i, j in ((i0, j0), (i1, j0), (i0, j1), (i1, j1))]
+        return np.concatenate([k[ok] for k in idx]), np.repeat([1.0, -1.0, -1.0, 1.0], ok.sum())
+
+    def grid(parts):
+        idx, w = (np.concatenate(p) for p in zip(*parts))
+        c = np.bincount(idx, w, G * (nx + 1) * (nb + 1)).reshape(G, nx + 1, nb + 1)
+        return c.cumsum(1).cumsum(2)[:, :nx, :nb]
+
+    fz = (gripper.finger_base_z - m - z, gripper.finger_tip_z + m - z)     # backs that put the point at finger height
+    in_f = y < fw
+    blocked = grid([boxes(in_f, x - half - t - m, x - half + m, *fz), boxes(in_f, x + half - m, x + half + t + m, *fz),
+                    boxes(y < py, x - px, x + px, -m - z, gripper.palm_size[2] + m - z)]) > 0.5
+    between = grid([boxes(in_f, x - half + m, x + half - m, *fz)])
+    valid = ~blocked & (between > min_points - 0.5)
+    norm = np.hypot(xs[:, None], bs[None, :]).ravel()
+    rank = np.empty(nx * nb)
+    rank[np.argsort(norm, kind="stable")] = np.arange(nx * nb)              # the zero offset first
+    best = np.argmin(np.where(valid.reshape(G, -1), rank, np.inf), axis=1)
+    zero = int(np.argmin(norm))
+    state = np.where(valid.reshape(G, -1)[np.arange(G), zero], CLEAR, np.where(valid.any((1, 2)), MOVED, STUCK))
+    out = np.array(poses, dtype=float, copy=True)
+    for k in np.flatnonzero(state == MOVED):
+        i, j = divmod(int(best[k]), nb)
+        out[k] = out[k] @ make_pose(t=[xs[i], 0.0, -bs[j]])
+    return out, state

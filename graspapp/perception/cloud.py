@@ -109,7 +109,7 @@ def observation_to_cloud(obs: Observation, cfg: PerceptionConfig = PerceptionCon
     pcd.orient_normals_towards_camera_location(np.zeros(3))
     if len(pcd.points) > cfg.num_points:
         pcd = pcd.farthest_point_down_sample(cfg.num_points)
-    cloud_cam = PointCloud(np.asarray(pcd.points), "camera", np.asarray(pcd.normals))
+    cloud_cam = PointCloud(np.asarray(pcd.points), "camera", np.asarray(pcd.normals), viewpoint=np.zeros(3))
     return PerceptionResult(cloud_cam=cloud_cam, cloud_world=cloud_cam.transformed(obs.T_world_cam, "world"),
                             T_world_cam=obs.T_world_cam, mask_pixels=n_mask, valid_pixels=n_valid)
 
@@ -135,6 +135,54 @@ def support_columns(points: np.ndarray, support_z: float, cell: float = 0.005, c
     out = lowest[src].copy()
     out[:, 2] = start[src] - (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n)) * cell
     return out
+
+
+def mirrored_far_side(points: np.ndarray, viewpoint: np.ndarray, radius: float = 0.004,
+                      quantile: float = 0.98) -> np.ndarray:
+    """(M, 3) points standing for the far side of an object seen from ``viewpoint`` alone: the
+    seen ``points`` reflected through a centre, the symmetry prior of "Mind the gap" (Bohg et
+    al. 2011) taken as central symmetry (boxes, cylinders, balls, ellipsoids). The centre lies
+    on the line of sight through the seen points' centroid, at the mean depth of the points on
+    the silhouette (the convex hull of the view), which is a symmetric body's centre, or
+    farther where the view demands: its reflections (all but ``1 - quantile`` of them) must
+    lie behind the seen surface along their rays. Reflections off the silhouette (no seen ray
+    within ``radius`` of theirs at the object's distance) are dropped. Same frame and units
+    (metres) as the inputs."""
+    from scipy.spatial import ConvexHull, QhullError, cKDTree
+    pts, v = np.asarray(points, float), np.asarray(viewpoint, float)
+    if len(pts) < 2:
+        return np.zeros((0, 3))
+    dist = np.linalg.norm(pts.mean(axis=0) - v)
+    if not dist > 0:
+        raise InputError("the viewpoint lies at the cloud's centroid; give the sensor origin of the view")
+    axis = (pts.mean(axis=0) - v) / dist
+    e1 = np.cross(axis, [1.0, 0, 0] if abs(axis[0]) < 0.9 else [0, 1.0, 0])
+    basis = np.stack([e1 / np.linalg.norm(e1), np.cross(axis, e1 / np.linalg.norm(e1)), axis])
+
+    def rays(q):   # (N, 3) points -> image-plane coordinates at unit depth (N, 2), range (N,)
+        local = (q - v) @ basis.T
+        return local[:, :2] / local[:, 2:], np.linalg.norm(local, axis=1)
+
+    seen_ray, seen_range = rays(pts)
+    tree = cKDTree(seen_ray)
+
+    def reflect(t):   # the reflections through the centre at distance t, and which fall behind the seen surface
+        out = 2 * (v + t * axis) - pts
+        ray, rng = rays(out)
+        gap, nn = tree.query(ray, distance_upper_bound=radius / dist)
+        on = np.isfinite(gap)
+        return out[on], rng[on] >= seen_range[nn[on]]
+
+    try:
+        rim = np.unique(ConvexHull(seen_ray).simplices)
+    except QhullError:                                      # a view of collinear points: no silhouette to read
+        return np.zeros((0, 3))
+    lo, hi = dist, dist + 0.3                               # the centre is behind the seen surface's centroid
+    for _ in range(20):
+        mid = (lo + hi) / 2
+        behind = reflect(mid)[1]
+        lo, hi = (lo, mid) if not len(behind) or behind.mean() >= quantile else (mid, hi)
+    return reflect(max(hi, float(np.mean((pts[rim] - v) @ axis))))[0]
 
 
 def model_input_points(cloud: PointCloud, n: int, seed: int) -> np.ndarray:
