@@ -6,6 +6,7 @@ import pytest
 import trimesh
 
 from graspapp.data.render import render_views
+from graspapp.errors import InputError
 from graspapp.generators import make_generator
 from graspapp.models.checkpoint import WEIGHTS_DIR, list_weights
 from graspapp.geometry.gripper import grasp_centres
@@ -24,7 +25,7 @@ def box(tmp_path_factory):
     mesh.export(path)
     views = render_views(mesh, 4, np.random.default_rng(4))
     with GraspTester(GRIPPER, GraspObject.from_mesh(path, 1.0, 150.0 * 0.05 * 0.04 * 0.08)) as tester:
-        yield [PointCloud(pts, "object") for _, pts in views], tester
+        yield [PointCloud(pts, "object", viewpoint=T[:3, 3]) for T, pts in views], tester
 
 
 def test_the_default_weights_are_shipped_with_cards():
@@ -57,13 +58,14 @@ def test_shipped_model_grasps_a_box_and_the_classifier_scores_holds_higher(box, 
 
 
 def test_clearance_moves_only_grasps_that_touch_the_cloud_and_they_hold_more(box):
-    """With ``clearance`` (the default) the decoded grasps that come within 3 mm of the
-    observed box move off it (the rest stay as decoded) and more of them hold than with
-    ``clearance=0``."""
+    """With ``clearance`` alone (no mirror, no oversampling) the decoded grasps that come
+    within 3 mm of the observed box move off it (the rest stay as decoded) and more of them
+    hold than with ``clearance=0``."""
     from graspapp.geometry.gripper import gripper_regions, points_in_grasp_frames
     from graspapp.perception.cloud import model_input_points
     clouds, tester = box
-    raw_gen, gen = make_generator("graspldm", GRIPPER, clearance=0.0), make_generator("graspldm", GRIPPER)
+    raw_gen, gen = make_generator("graspldm", GRIPPER, clearance=0.0), make_generator("graspldm", GRIPPER, mirror=False,
+                                                                                       oversample=1)
     held = np.zeros(2)
     for cloud in clouds:
         raw, cleared = raw_gen.generate(cloud, 50, seed=1), gen.generate(cloud, 50, seed=1)
@@ -74,6 +76,27 @@ def test_clearance_moves_only_grasps_that_touch_the_cloud_and_they_hold_more(box
         assert same[~touching[0]].all() and not touching[1][~same].any()
         held += [np.mean([tester.test(T).success for T in gs.poses]) for gs in (raw, cleared)]
     assert held[1] > held[0], f"held {held / len(clouds)} (raw, cleared)"
+
+
+def test_oversampling_keeps_grasps_clear_of_the_seen_and_mirrored_box_and_more_hold(box):
+    """The default ``mirror`` + ``oversample=2`` (draw 100, keep the 50 clear of the seen and
+    the mirrored far side first) holds more than the clearance step alone: 0.89 against 0.79
+    of the grasps over the four views (0.81 with the mirror alone)."""
+    from graspapp.geometry.gripper import CLEAR, clear_of_points
+    from graspapp.perception.cloud import mirrored_far_side, model_input_points
+    clouds, tester = box
+    base, gen = make_generator("graspldm", GRIPPER, mirror=False, oversample=1), make_generator("graspldm", GRIPPER)
+    held = np.zeros(2)
+    for cloud in clouds:
+        gs = gen.generate(cloud, 50, seed=1)
+        pts = model_input_points(cloud, 1024, 1)  # the points the generator sees
+        state = clear_of_points(gs.poses, np.r_[pts, mirrored_far_side(pts, cloud.viewpoint)], GRIPPER, 0.003)[1]
+        assert len(gs) == 50 and (state == CLEAR).mean() >= 0.9
+        held += [np.mean([tester.test(T).success for T in g.poses]) for g in (base.generate(cloud, 50, seed=1), gs)]
+    assert held[1] > held[0] + 0.2, f"held {held / len(clouds)} (clearance alone, mirror + oversample)"
+    assert make_generator("graspldm", GRIPPER, clearance=0.0).oversample == 1  # the generator as trained
+    with pytest.raises(InputError, match="oversample must be 1"):
+        make_generator("graspldm", GRIPPER, oversample=0.5)
 
 
 def test_shipped_task_model_puts_grasps_in_the_requested_region(box):
@@ -95,13 +118,12 @@ def test_task_sampling_on_a_camera_frame_cloud_uses_the_cameras_up(box):
     camera frame with the observation's camera pose; without that pose it is refused."""
     from scipy.spatial.transform import Rotation
 
-    from graspapp.errors import InputError
     from graspapp.types import CameraIntrinsics, Observation
     cloud = box[0][0]
     T_wc = np.eye(4)
     T_wc[:3, :3] = Rotation.from_euler("xyz", [2.2, -0.4, 0.9]).as_matrix()
     obs = Observation(np.ones((4, 4), np.float32), np.ones((4, 4), bool), CameraIntrinsics(2, 2, 2, 2, 4, 4), T_wc)
-    in_cam = PointCloud(cloud.points @ T_wc[:3, :3], "camera")
+    in_cam = cloud.transformed(np.linalg.inv(T_wc), "camera")
     gen = make_generator("graspldm", GRIPPER, task="top", steps=20)
     upright = gen.generate(cloud, 20, seed=1).poses
     assert np.allclose(T_wc @ gen.generate(in_cam, 20, seed=1, observation=obs).poses, upright, atol=1e-4)

@@ -118,10 +118,11 @@ def run_sampling(args) -> int:
 
     gripper = load_gripper("franka_hand")
     rng = np.random.default_rng(0)
-    # a 6 x 8 x 10 cm box seen from one side, 2000 points: the cost does not depend on the shape
+    # a 6 x 8 x 10 cm box seen from one side (a camera 0.5 m away on +x), 2000 points: the
+    # cost hardly depends on the shape
     pts = rng.uniform(-1, 1, (2000, 3)) * [0.03, 0.04, 0.05]
     pts[:, 0] = 0.03
-    cloud = PointCloud(pts, "bench")
+    cloud = PointCloud(pts, "bench", viewpoint=np.array([0.5, 0.0, 0.0]))
     success = json.loads(args.success.read_text())["generators"] if args.success else {}
     rows, steps = [], {}
     for name in args.samplers.split(","):

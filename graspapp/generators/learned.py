@@ -26,7 +26,13 @@ moves to the nearest offset along its closing axis (up to 1.5 cm) and back along
 (up to 3 cm) where neither holds (``graspapp.geometry.gripper.clear_of_points``); grasps with
 no such offset stay as decoded. The decoder places grasps about 1 cm from where they belong,
 and on real shapes most of the failures that costs are fingers that start inside the object
-(docs/experiments.md).
+(docs/experiments.md). ``mirror`` (default on; needs the cloud's ``viewpoint``, which the
+pipeline's camera-frame clouds carry): clear of the unseen far side as well, the seen points
+reflected through the centre the view allows (``graspapp.perception.mirrored_far_side``).
+``oversample`` (default ``DEFAULT_OVERSAMPLE``; with ``clearance=0``, which turns the step off,
+1): that many times the grasps asked for are drawn, and those clear as decoded come first, then the moved ones,
+then those no offset frees; grasps that needed no move hold 0.88 on the real shapes, moved
+ones 0.43.
 
 Example::
 
@@ -63,6 +69,12 @@ SHAPE_GUIDANCE_T_MAX = 300  # ... applied on timesteps t < 300 only: as good as 
 # shipped weights' single-view success goes from 0.635 to 0.725 (DPM-Solver++), 7 objects better
 # and 1 worse; the pick benchmark is unchanged within its noise (docs/benchmarks.md).
 DEFAULT_CLEARANCE = 0.003
+# ... clear of the far side too, the seen points mirrored through the centre the view allows
+# (where the cloud has a viewpoint), and twice the grasps drawn, the clear ones kept first: the
+# real-shape median goes from 0.725 to 0.850, the 36 new objects' from 0.597 to 0.742 (33
+# better, 0 worse), at ... ms for 100 grasps (docs/benchmarks.md).
+DEFAULT_MIRROR = True
+DEFAULT_OVERSAMPLE = 2.0
 
 
 class LatentGraspGenerator(GraspGenerator):
@@ -72,7 +84,8 @@ class LatentGraspGenerator(GraspGenerator):
     def __init__(self, gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str = "ddim",
                  steps: int | None = None, task: str | None = None, num_points: int = 1024, threads: int = 1,
                  diffusion: bool = True, guidance: float | None = None, guidance_t_max: int | None = None,
-                 clearance: float = DEFAULT_CLEARANCE, mirror: bool = False, oversample: float = 1.0):
+                 clearance: float = DEFAULT_CLEARANCE, mirror: bool = DEFAULT_MIRROR,
+                 oversample: float = DEFAULT_OVERSAMPLE):
         if sampler not in SAMPLERS:
             raise InputError(f"unknown sampler '{sampler}'; choose one of {', '.join(SAMPLERS)}")
         if task is not None and task not in TASKS:
@@ -103,9 +116,8 @@ class LatentGraspGenerator(GraspGenerator):
         self.clearance, self.mirror = float(clearance), bool(mirror)
         if not (np.isfinite(oversample) and 1 <= oversample <= 8):
             raise InputError(f"oversample must be 1 (off) to 8, got {oversample}")
-        if oversample > 1 and not self.clearance:
-            raise InputError("oversample keeps the grasps that are clear of the cloud; it needs clearance > 0")
-        self.oversample = float(oversample)
+        # oversampling orders by the clearance step's states: clearance=0 (the generator as trained) turns both off
+        self.oversample = float(oversample) if self.clearance else 1.0
 
     def _cleared(self, points: np.ndarray, poses: np.ndarray, viewpoint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Decoded poses moved clear of the observed ``points`` (same frame), if ``clearance``;
@@ -184,7 +196,7 @@ def _graspldm(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str
               steps: int | None = None,
               task: str | None = None, guidance: float | None = None, guidance_t_max: int | None = None,
               num_points: int = 1024, threads: int = 1, clearance: float = DEFAULT_CLEARANCE,
-              mirror: bool = False, oversample: float = 1.0) -> LatentGraspGenerator:
+              mirror: bool = DEFAULT_MIRROR, oversample: float = DEFAULT_OVERSAMPLE) -> LatentGraspGenerator:
     return LatentGraspGenerator(gripper, weights, sampler, steps, task, num_points, threads, diffusion=True,
                                 guidance=guidance, guidance_t_max=guidance_t_max, clearance=clearance, mirror=mirror,
                                 oversample=oversample)
@@ -192,7 +204,7 @@ def _graspldm(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, sampler: str
 
 @register_generator("graspvae")
 def _graspvae(gripper: GripperSpec, weights: str = DEFAULT_WEIGHTS, num_points: int = 1024,
-              threads: int = 1, clearance: float = DEFAULT_CLEARANCE, mirror: bool = False,
-              oversample: float = 1.0) -> LatentGraspGenerator:
+              threads: int = 1, clearance: float = DEFAULT_CLEARANCE, mirror: bool = DEFAULT_MIRROR,
+              oversample: float = DEFAULT_OVERSAMPLE) -> LatentGraspGenerator:
     return LatentGraspGenerator(gripper, weights, num_points=num_points, threads=threads, diffusion=False,
                                 clearance=clearance, mirror=mirror, oversample=oversample)

@@ -178,7 +178,7 @@ def mirrored_far_side(points: np.ndarray, viewpoint: np.ndarray, radius: float =
     except QhullError:                                      # a view of collinear points: no silhouette to read
         return np.zeros((0, 3))
     lo, hi = dist, dist + 0.3                               # the centre is behind the seen surface's centroid
-    for _ in range(20):
+    for _ in range(13):                                    # to 0.04 mm
         mid = (lo + hi) / 2
         behind = reflect(mid)[1]
         lo, hi = (lo, mid) if not len(behind) or behind.mean() >= quantile else (mid, hi)

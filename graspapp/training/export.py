@@ -15,7 +15,7 @@ from pathlib import Path
 from safetensors.torch import load_file
 
 from graspapp.errors import InputError
-from graspapp.generators.learned import DEFAULT_CLEARANCE, SHAPE_GUIDANCE, SHAPE_GUIDANCE_T_MAX
+from graspapp.generators.learned import DEFAULT_CLEARANCE, DEFAULT_OVERSAMPLE, SHAPE_GUIDANCE, SHAPE_GUIDANCE_T_MAX
 from graspapp.models.checkpoint import WEIGHTS_DIR, unfinished
 
 PARTS = ("vae", "ddm", "task", "classifier")
@@ -52,7 +52,9 @@ def export_weights(run: Path, name: str, evals: list[Path]) -> Path:
                   f"timesteps t < {SHAPE_GUIDANCE_T_MAX} (generator options `guidance`, `guidance_t_max`; "
                   "`guidance=1` turns it off)."]
     lines += ["", f"Decoded grasps are moved {DEFAULT_CLEARANCE * 1000:g} mm clear of the observed cloud (generator "
-              "option `clearance`; `clearance=0` turns it off)."]
+              "option `clearance`; `clearance=0` turns it off), and of its far side mirrored through the centre the "
+              f"view allows (`mirror`); {DEFAULT_OVERSAMPLE:g}x the grasps asked for are drawn and those clear as "
+              "decoded come first (`oversample`)."]
     if evals:
         lines += ["", "## Measured", ""]
         for e in evals:
