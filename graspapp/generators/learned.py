@@ -72,7 +72,7 @@ DEFAULT_CLEARANCE = 0.003
 # ... clear of the far side too, the seen points mirrored through the centre the view allows
 # (where the cloud has a viewpoint), and twice the grasps drawn, the clear ones kept first: the
 # real-shape median goes from 0.725 to 0.850, the 36 new objects' from 0.597 to 0.742 (33
-# better, 0 worse), at ... ms for 100 grasps (docs/benchmarks.md).
+# better, 0 worse), at 88 ms for 100 grasps against 38 (docs/benchmarks.md).
 DEFAULT_MIRROR = True
 DEFAULT_OVERSAMPLE = 2.0
 
