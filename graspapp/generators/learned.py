@@ -29,10 +29,10 @@ and on real shapes most of the failures that costs are fingers that start inside
 (docs/experiments.md). ``mirror`` (default on; needs the cloud's ``viewpoint``, which the
 pipeline's camera-frame clouds carry): clear of the unseen far side as well, the seen points
 reflected through the centre the view allows (``graspapp.perception.mirrored_far_side``).
-``oversample`` (default ``DEFAULT_OVERSAMPLE``; with ``clearance=0``, which turns the step off,
-1): that many times the grasps asked for are drawn, and those clear as decoded come first, then the moved ones,
-then those no offset frees; grasps that needed no move hold 0.88 on the real shapes, moved
-ones 0.43.
+``oversample`` (default ``DEFAULT_OVERSAMPLE``; 1 with ``clearance=0``, which turns the step
+off): that many times the grasps asked for are drawn, and those clear as decoded come first,
+then the moved ones, then those no offset frees; on the real shapes grasps that needed no
+move hold 0.88, moved ones 0.43.
 
 Example::
 
@@ -119,7 +119,8 @@ class LatentGraspGenerator(GraspGenerator):
         # oversampling orders by the clearance step's states: clearance=0 (the generator as trained) turns both off
         self.oversample = float(oversample) if self.clearance else 1.0
 
-    def _cleared(self, points: np.ndarray, poses: np.ndarray, viewpoint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    def _cleared(self, points: np.ndarray, poses: np.ndarray,
+                 viewpoint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         """Decoded poses moved clear of the observed ``points`` (same frame), if ``clearance``;
         with ``mirror`` and a ``viewpoint``, clear of the mirrored far side too. -> (poses,
         ``clear_of_points`` state)."""

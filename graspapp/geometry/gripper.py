@@ -205,7 +205,7 @@ def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec,
                       & (local[..., 2] > -m - max_back) & (np.abs(local[..., 0]) < half + t + m + max_shift))
     x, y, z = local[g, n, 0], np.abs(local[g, n, 1]), local[g, n, 2]
 
-    def boxes(sel, dx_lo, dx_hi, b_lo, b_hi):   # flat prefix-sum corners of the offset boxes dx in (lo, hi), back in (lo, hi)
+    def boxes(sel, dx_lo, dx_hi, b_lo, b_hi):   # prefix-sum corners of the boxes dx in (lo, hi), back in (lo, hi)
         i0, i1 = np.searchsorted(xs, dx_lo[sel], "right"), np.searchsorted(xs, dx_hi[sel], "left")
         j0, j1 = np.searchsorted(bs, b_lo[sel], "right"), np.searchsorted(bs, b_hi[sel], "left")
         base = g[sel] * (nx + 1) * (nb + 1)
