@@ -105,6 +105,8 @@ def test_clear_of_points_moves_a_grasp_off_the_cloud_by_the_smallest_offset():
     wide = np.c_[xs.ravel() * 3, ys.ravel(), zs.ravel()] @ R.T + base[:3, 3]   # 12 cm across
     same, state = clear_of_points(base[None], wide, g, 0.003)
     assert state.tolist() == [STUCK] and np.allclose(same[0], base)
+    assert clear_of_points(base[None], np.zeros((0, 3)), g, 0.003)[1].tolist() == [STUCK]   # nothing to close on
+    assert clear_of_points(np.zeros((0, 4, 4)), pts, g, 0.003)[1].shape == (0,)
 
 
 def test_pads_overlap_needs_both_fingers_on_the_object():

@@ -227,9 +227,9 @@ def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec,
     norm = np.hypot(xs[:, None], bs[None, :]).ravel()
     rank = np.empty(nx * nb)
     rank[np.argsort(norm, kind="stable")] = np.arange(nx * nb)              # the zero offset first
-    best = np.argmin(np.where(valid.reshape(G, -1), rank, np.inf), axis=1)
-    zero = int(np.argmin(norm))
-    state = np.where(valid.reshape(G, -1)[np.arange(G), zero], CLEAR, np.where(valid.any((1, 2)), MOVED, STUCK))
+    valid = valid.reshape(G, nx * nb)
+    best = np.argmin(np.where(valid, rank, np.inf), axis=1)
+    state = np.where(valid[:, int(np.argmin(norm))], CLEAR, np.where(valid.any(1), MOVED, STUCK))
     out = np.array(poses, dtype=float, copy=True)
     for k in np.flatnonzero(state == MOVED):
         i, j = divmod(int(best[k]), nb)
