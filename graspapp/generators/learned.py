@@ -165,7 +165,10 @@ class LatentGraspGenerator(GraspGenerator):
                 raise InputError("task-conditioned grasps need to know which way is up: pass the observation "
                                  "(its camera pose) or give the cloud in a z-up frame")
             R_up = observation.T_world_cam[:3, :3]
-        pts = model_input_points(cloud, self.num_points, seed) @ R_up.T
+        T_cloud_up = np.eye(4)
+        T_cloud_up[:3, :3] = R_up.T
+        up = cloud.transformed(np.linalg.inv(T_cloud_up), "up")   # its viewpoint too
+        pts = model_input_points(up, self.num_points, seed)
         shape, centroid = self._shape(pts)
         g = torch.Generator().manual_seed(seed)
         drawn = int(np.ceil(self.oversample * num_grasps))
@@ -181,13 +184,10 @@ class LatentGraspGenerator(GraspGenerator):
                 z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task,
                                    guidance=self.guidance, guidance_t_max=self.guidance_t_max)
             v, width = self.vae.decode(z, shape)
-        viewpoint = None if cloud.viewpoint is None else R_up @ cloud.viewpoint
         poses, state = self._cleared(pts, decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin),
-                                     viewpoint)
+                                     up.viewpoint)
         keep = np.argsort(state, kind="stable")[:num_grasps] if drawn > num_grasps else slice(None)  # clear ones first
         poses, widths = poses[keep], np.clip(width.double().numpy()[keep], 0.0, self.model_gripper.max_width)
-        T_cloud_up = np.eye(4)
-        T_cloud_up[:3, :3] = R_up.T
         grasps = GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
         return grasps.transformed(T_cloud_up, cloud.frame)
 

@@ -223,11 +223,10 @@ def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec,
     blocked = grid([boxes(in_f, x - half - t - m, x - half + m, *fz), boxes(in_f, x + half - m, x + half + t + m, *fz),
                     boxes(y < py, x - px, x + px, -m - z, gripper.palm_size[2] + m - z)]) > 0.5
     between = grid([boxes(in_f, x - half + m, x + half - m, *fz)])
-    valid = ~blocked & (between > min_points - 0.5)
+    valid = (~blocked & (between > min_points - 0.5)).reshape(G, nx * nb)
     norm = np.hypot(xs[:, None], bs[None, :]).ravel()
     rank = np.empty(nx * nb)
     rank[np.argsort(norm, kind="stable")] = np.arange(nx * nb)              # the zero offset first
-    valid = valid.reshape(G, nx * nb)
     best = np.argmin(np.where(valid, rank, np.inf), axis=1)
     state = np.where(valid[:, int(np.argmin(norm))], CLEAR, np.where(valid.any(1), MOVED, STUCK))
     out = np.array(poses, dtype=float, copy=True)

@@ -152,12 +152,14 @@ def mirrored_far_side(points: np.ndarray, viewpoint: np.ndarray, radius: float =
     pts, v = np.asarray(points, float), np.asarray(viewpoint, float)
     if len(pts) < 2:
         return np.zeros((0, 3))
-    dist = np.linalg.norm(pts.mean(axis=0) - v)
+    sight = pts.mean(axis=0) - v
+    dist = np.linalg.norm(sight)
     if not dist > 0:
         raise InputError("the viewpoint lies at the cloud's centroid; give the sensor origin of the view")
-    axis = (pts.mean(axis=0) - v) / dist
+    axis = sight / dist
     e1 = np.cross(axis, [1.0, 0, 0] if abs(axis[0]) < 0.9 else [0, 1.0, 0])
-    basis = np.stack([e1 / np.linalg.norm(e1), np.cross(axis, e1 / np.linalg.norm(e1)), axis])
+    e1 /= np.linalg.norm(e1)
+    basis = np.stack([e1, np.cross(axis, e1), axis])
 
     def rays(q):   # (N, 3) points -> image-plane coordinates at unit depth (N, 2), range (N,)
         local = (q - v) @ basis.T
