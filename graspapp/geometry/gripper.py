@@ -201,28 +201,34 @@ def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec,
     px, py = gripper.palm_size[0] / 2 + m, gripper.palm_size[1] / 2 + m
     local = points_in_grasp_frames(np.asarray(poses, float), np.asarray(points, float))
     G, nx, nb = len(local), len(xs), len(bs)
-    g, n = np.nonzero((np.abs(local[..., 1]) < max(fw, py)) & (local[..., 2] < gripper.finger_tip_z + m)
-                      & (local[..., 2] > -m - max_back) & (np.abs(local[..., 0]) < half + t + m + max_shift))
-    x, y, z = local[g, n, 0], np.abs(local[g, n, 1]), local[g, n, 2]
+    lx, ay, lz = local[..., 0], np.abs(local[..., 1]), local[..., 2]
+    near = (lz > -m - max_back) & (np.abs(lx) < max(half + t + m, px) + max_shift)
+    gf, nf = np.nonzero(near & (ay < fw) & (lz < gripper.finger_tip_z + m))    # can meet a finger or lie between
+    gp, np_ = np.nonzero(near & (ay < py) & (lz < gripper.palm_size[2] + m))  # can meet the palm
+    uf, wf = (lx[gf, nf] - xs[0]) / step, -lz[gf, nf] / step    # the points' offsets in grid steps
+    up, wp = (lx[gp, np_] - xs[0]) / step, -lz[gp, np_] / step
 
-    def boxes(sel, dx_lo, dx_hi, b_lo, b_hi):   # prefix-sum corners of the boxes dx in (lo, hi), back in (lo, hi)
-        i0, i1 = np.searchsorted(xs, dx_lo[sel], "right"), np.searchsorted(xs, dx_hi[sel], "left")
-        j0, j1 = np.searchsorted(bs, b_lo[sel], "right"), np.searchsorted(bs, b_hi[sel], "left")
-        base = g[sel] * (nx + 1) * (nb + 1)
+    def span(c, lo, hi, size):   # grid indices [i0, i1) of the offsets strictly inside c + (lo, hi) m
+        return (np.clip(np.floor(c + lo / step) + 1, 0, size).astype(np.int64),
+                np.clip(np.ceil(c + hi / step), 0, size).astype(np.int64))
+
+    def boxes(gi, xr, br):   # prefix-sum corners (+-1) of each point's box of offsets (dx range, back range)
+        (i0, i1), (j0, j1) = xr, br
         ok = (i0 < i1) & (j0 < j1)
+        base, i0, i1, j0, j1 = gi[ok] * (nx + 1) * (nb + 1), i0[ok], i1[ok], j0[ok], j1[ok]
         idx = [base + i * (nb + 1) + j for i, j in ((i0, j0), (i1, j0), (i0, j1), (i1, j1))]
-        return np.concatenate([k[ok] for k in idx]), np.repeat([1.0, -1.0, -1.0, 1.0], ok.sum())
+        return np.concatenate(idx), np.repeat([1.0, -1.0, -1.0, 1.0], ok.sum())
 
     def grid(parts):
         idx, w = (np.concatenate(p) for p in zip(*parts))
         c = np.bincount(idx, w, G * (nx + 1) * (nb + 1)).reshape(G, nx + 1, nb + 1)
         return c.cumsum(1).cumsum(2)[:, :nx, :nb]
 
-    fz = (gripper.finger_base_z - m - z, gripper.finger_tip_z + m - z)     # backs that put the point at finger height
-    in_f = y < fw
-    blocked = grid([boxes(in_f, x - half - t - m, x - half + m, *fz), boxes(in_f, x + half - m, x + half + t + m, *fz),
-                    boxes(y < py, x - px, x + px, -m - z, gripper.palm_size[2] + m - z)]) > 0.5
-    between = grid([boxes(in_f, x - half + m, x + half - m, *fz)])
+    fz = span(wf, gripper.finger_base_z - m, gripper.finger_tip_z + m, nb)   # backs that put it at finger height
+    blocked = grid([boxes(gf, span(uf, -half - t - m, -half + m, nx), fz),
+                    boxes(gf, span(uf, half - m, half + t + m, nx), fz),
+                    boxes(gp, span(up, -px, px, nx), span(wp, -m, gripper.palm_size[2] + m, nb))]) > 0.5
+    between = grid([boxes(gf, span(uf, -half + m, half - m, nx), fz)])
     valid = (~blocked & (between > min_points - 0.5)).reshape(G, nx * nb)
     norm = np.hypot(xs[:, None], bs[None, :]).ravel()
     rank = np.empty(nx * nb)
