@@ -124,26 +124,32 @@ def run_sampling(args) -> int:
     pts[:, 0] = 0.03
     cloud = PointCloud(pts, "bench", viewpoint=np.array([0.5, 0.0, 0.0]))
     success = json.loads(args.success.read_text())["generators"] if args.success else {}
-    rows, steps = [], {}
-    for name in args.samplers.split(","):
-        spec = "graspvae" if name == "graspvae" else f"graspldm:{name}"
-        base, opts = generator_options(spec)
-        gen = make_generator(base, gripper, weights=args.weights, threads=args.threads, **opts)
-        gen.generate(cloud, 10, seed=0)  # warm-up (imports, allocator)
+    names, gens, steps = args.samplers.split(","), {}, {}
+    specs = {name: "graspvae" if name == "graspvae" else f"graspldm:{name}" for name in names}
+    for name in names:
+        base, opts = generator_options(specs[name])
+        gens[name] = make_generator(base, gripper, weights=args.weights, threads=args.threads, **opts)
+        gens[name].generate(cloud, 10, seed=0)  # warm-up (imports, allocator)
         kind = opts.get("sampler", base)  # graspvae, ddpm, ddim, dpmsolver++, unipc
         steps[name] = {"graspvae": 0, "ddpm": 1000, "ddim": 100}.get(kind, 10)
-        row = {"sampler": name}
-        for n in (100, 1000):
-            ts = []
-            for r in range(args.repeats if n == 100 or kind != "ddpm" else max(1, args.repeats // 2)):
+    # repeats interleaved across the samplers: this machine's speed drifts by up to 1.6x over
+    # minutes, and a drift then slows every sampler alike instead of the ones timed during it
+    times = {(name, n): [] for name in names for n in (100, 1000)}
+    for n in (100, 1000):
+        for r in range(args.repeats):
+            print(f"{n} grasps: repeat {r + 1} of {args.repeats}", flush=True)
+            for name in names:
+                if n == 1000 and steps[name] == 1000 and r >= max(1, args.repeats // 2):
+                    continue  # DDPM on 1000 grasps: half the repeats
                 t0 = time.perf_counter()
-                gen.generate(cloud, n, seed=r)
-                ts.append(time.perf_counter() - t0)
-            row[f"{n}_s"] = float(np.median(ts))
-        row["guidance"] = gen.guidance if base == "graspldm" else None
-        row["success_median"] = success.get(spec, {}).get("median")
-        rows.append(row)
-        print(f"{name:24s} 100: {row['100_s'] * 1000:8.1f} ms   1000: {row['1000_s'] * 1000:8.1f} ms", flush=True)
+                gens[name].generate(cloud, n, seed=r)
+                times[name, n].append(time.perf_counter() - t0)
+    rows = []
+    for name in names:
+        rows.append({"sampler": name, "100_s": float(np.median(times[name, 100])),
+                     "1000_s": float(np.median(times[name, 1000])),
+                     "guidance": gens[name].guidance if specs[name] != "graspvae" else None,
+                     "success_median": success.get(specs[name], {}).get("median")})
     w = max([15, *(len(row["sampler"]) for row in rows)])
     print(f"\n{'sampler':{w}s} {'steps':>6s} {'guidance':>8s} {'100 grasps':>11s} {'1000 grasps':>12s} {'success':>8s}   "
           f"(median of {args.repeats}, {args.threads} thread(s), encoding included)")
