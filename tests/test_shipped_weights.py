@@ -79,7 +79,7 @@ def test_clearance_moves_only_grasps_that_touch_the_cloud_and_they_hold_more(box
 
 
 def test_oversampling_keeps_grasps_clear_of_the_seen_and_mirrored_box_and_more_hold(box):
-    """The default ``mirror`` + ``oversample=2`` (draw 100, keep the 50 clear of the seen and
+    """The default ``mirror`` + oversampling (draw 100, keep the 50 clear of the seen and
     the mirrored far side first) holds more than the clearance step alone: 0.89 against 0.79
     of the grasps over the four views (0.81 with the mirror alone)."""
     from graspapp.geometry.gripper import CLEAR, clear_of_points
@@ -129,3 +129,25 @@ def test_task_sampling_on_a_camera_frame_cloud_uses_the_cameras_up(box):
     assert np.allclose(T_wc @ gen.generate(in_cam, 20, seed=1, observation=obs).poses, upright, atol=1e-4)
     with pytest.raises(InputError, match="which way is up"):
         gen.generate(in_cam, 20, seed=1)
+
+
+def test_more_grasps_are_drawn_only_while_too_few_are_clear_and_wider_margins_come_first(box, monkeypatch):
+    """``oversample=4`` (the default) draws batches of twice the grasps asked for until as many
+    are clear as decoded, at most 4x: one batch on the box's views at the 3 mm clearance, two
+    at 10 mm. Of the clear ones, those that keep 5 mm come first."""
+    from graspapp.geometry.gripper import CLEAR, clear_of_points
+    from graspapp.perception.cloud import mirrored_far_side, model_input_points
+    clouds, _ = box
+    gen, strict = make_generator("graspldm", GRIPPER), make_generator("graspldm", GRIPPER, clearance=0.01)
+    sizes, decode = [], gen.vae.decode
+    monkeypatch.setattr(gen.vae, "decode", lambda z, shape: (sizes.append(len(z)), decode(z, shape))[1])
+    for cloud in clouds:
+        sizes.clear()
+        gs = gen.generate(cloud, 50, seed=1)
+        assert sizes == [100]
+        pts = model_input_points(cloud, 1024, 1)
+        wide = clear_of_points(gs.poses, np.r_[pts, mirrored_far_side(pts, cloud.viewpoint)], GRIPPER, 0.005,
+                               max_shift=0.0, max_back=0.0)[1] == CLEAR
+        assert wide.sum() >= 25 and (np.diff(wide.astype(int)) <= 0).all(), wide.astype(int)
+        sizes.clear()
+        assert len(strict.generate(cloud, 50, seed=1)) == 50 and sizes == [100, 100]

@@ -30,9 +30,11 @@ and on real shapes most of the failures that costs are fingers that start inside
 pipeline's camera-frame clouds carry): clear of the unseen far side as well, the seen points
 reflected through the centre the view allows (``graspapp.perception.mirrored_far_side``).
 ``oversample`` (default ``DEFAULT_OVERSAMPLE``; 1 with ``clearance=0``, which turns the step
-off): that many times the grasps asked for are drawn, and those clear as decoded come first,
-then the moved ones, then those no offset frees; on the real shapes grasps that needed no
-move hold 0.88, moved ones 0.43.
+off): up to that many times the grasps asked for are drawn, in batches of twice that number,
+until as many as were asked for are clear as decoded; those come first (the ones that keep
+``PREFERRED_CLEARANCE`` before the rest), then the moved ones, then those no offset frees, each
+group in the order drawn. On the real shapes grasps that needed no move hold 0.88 (0.91 those
+that keep 5 mm), moved ones 0.43.
 
 Example::
 
@@ -74,7 +76,12 @@ DEFAULT_CLEARANCE = 0.003
 # real-shape median goes from 0.725 to 0.850, the 36 new objects' from 0.597 to 0.742 (33
 # better, 0 worse), at 88 ms for 100 grasps against 38 (docs/benchmarks.md).
 DEFAULT_MIRROR = True
-DEFAULT_OVERSAMPLE = 2.0
+# ... up to 4x drawn, in batches of 2x, until enough are clear, and those that keep 5 mm first:
+# the real-shape median 0.850 -> 0.903 (8 better, 0 worse), the 36 new objects' 0.742 -> 0.772
+# (26 / 3); the second batch costs only on views where fewer than half are clear.
+DEFAULT_OVERSAMPLE = 4.0
+OVERSAMPLE_BATCH = 2.0
+PREFERRED_CLEARANCE = 0.005
 
 
 class LatentGraspGenerator(GraspGenerator):
@@ -119,16 +126,38 @@ class LatentGraspGenerator(GraspGenerator):
         # oversampling orders by the clearance step's states: clearance=0 (the generator as trained) turns both off
         self.oversample = float(oversample) if self.clearance else 1.0
 
-    def _cleared(self, points: np.ndarray, poses: np.ndarray,
-                 viewpoint: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """Decoded poses moved clear of the observed ``points`` (same frame), if ``clearance``;
-        with ``mirror`` and a ``viewpoint``, clear of the mirrored far side too. -> (poses,
-        ``clear_of_points`` state)."""
+    def _obstacles(self, points: np.ndarray, viewpoint: np.ndarray | None) -> np.ndarray:
+        """What decoded grasps are cleared of: the observed ``points``, and with ``mirror`` and a
+        ``viewpoint`` their mirrored far side too (same frame)."""
+        if self.clearance and self.mirror and viewpoint is not None:
+            return np.r_[points, mirrored_far_side(points, viewpoint)]
+        return points
+
+    def _cleared(self, poses: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Decoded poses moved clear of ``obstacles`` (same frame), if ``clearance``. -> (poses,
+        rank (N,): 0 clear as decoded by ``PREFERRED_CLEARANCE``, 1 clear as decoded, 2 moved,
+        3 no offset frees it)."""
         if not self.clearance:
-            return poses, np.full(len(poses), CLEAR)
-        if self.mirror and viewpoint is not None:
-            points = np.r_[points, mirrored_far_side(points, viewpoint)]
-        return clear_of_points(poses, points, self.model_gripper, self.clearance)
+            return poses, np.zeros(len(poses), int)
+        poses, state = clear_of_points(poses, obstacles, self.model_gripper, self.clearance)
+        rank = state + 1
+        clear = np.flatnonzero(state == CLEAR)
+        wide = clear_of_points(poses[clear], obstacles, self.model_gripper, max(self.clearance, PREFERRED_CLEARANCE),
+                               max_shift=0.0, max_back=0.0)[1] == CLEAR
+        rank[clear[wide]] = 0
+        return poses, rank
+
+    def _latents(self, shape: torch.Tensor, g: torch.Generator) -> torch.Tensor:
+        """Latents (K, L) for the K rows of ``shape``: the sampler's, or N(0, I) for GraspVAE."""
+        from graspapp.models.graspldm import ddim_sample, sample_latents
+        task = torch.full((len(shape),), TASKS.index(self.task)) if self.task else None
+        if not self.diffusion:
+            return torch.randn((len(shape), self.vae.cfg.latent_dim), generator=g)
+        if self.sampler == "ddim":
+            return ddim_sample(self.denoiser, shape, self.steps or 100, generator=g, task=task, guidance=self.guidance,
+                               guidance_t_max=self.guidance_t_max)
+        return sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task,
+                              guidance=self.guidance, guidance_t_max=self.guidance_t_max)
 
     def _shape(self, pts: np.ndarray) -> tuple[torch.Tensor, np.ndarray]:
         centroid = pts.mean(axis=0)
@@ -148,15 +177,13 @@ class LatentGraspGenerator(GraspGenerator):
         with torch.no_grad():
             mu, _ = self.vae.encode(v, shape, torch.as_tensor(widths, dtype=torch.float32))
             out, width = self.vae.decode(mu, shape)
-        return GraspSet(self._cleared(pts, decode_grasps(out.double().numpy(), centroid, self.vae.cfg.grasp_origin),
-                                      cloud.viewpoint)[0],
+        return GraspSet(self._cleared(decode_grasps(out.double().numpy(), centroid, self.vae.cfg.grasp_origin),
+                                      self._obstacles(pts, cloud.viewpoint))[0],
                         np.clip(width.double().numpy(), 0.0, self.model_gripper.max_width), np.ones(len(v)),
                         cloud.frame, MODEL_GRIPPER)
 
     def generate(self, cloud: PointCloud, num_grasps: int, *, seed: int,
                  observation: Observation | None = None) -> GraspSet:
-        from graspapp.models.graspldm import ddim_sample, sample_latents
-
         # Regions (top / body / bottom) are along +z of the frame the model sees, so a
         # camera-frame cloud is turned upright with the observation's camera orientation.
         R_up = np.eye(3)
@@ -171,23 +198,19 @@ class LatentGraspGenerator(GraspGenerator):
         pts = model_input_points(up, self.num_points, seed)
         shape, centroid = self._shape(pts)
         g = torch.Generator().manual_seed(seed)
-        drawn = int(np.ceil(self.oversample * num_grasps))
-        with torch.no_grad():
-            shape = shape.expand(drawn, -1)
-            task = (torch.full((drawn,), TASKS.index(self.task)) if self.task else None)
-            if not self.diffusion:
-                z = torch.randn((drawn, self.vae.cfg.latent_dim), generator=g)
-            elif self.sampler == "ddim":
-                z = ddim_sample(self.denoiser, shape, self.steps or 100, generator=g, task=task, guidance=self.guidance,
-                                guidance_t_max=self.guidance_t_max)
-            else:
-                z = sample_latents(self.denoiser, shape, self.sampler, self.steps, generator=g, task=task,
-                                   guidance=self.guidance, guidance_t_max=self.guidance_t_max)
-            v, width = self.vae.decode(z, shape)
-        poses, state = self._cleared(pts, decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin),
-                                     up.viewpoint)
-        keep = np.argsort(state, kind="stable")[:num_grasps] if drawn > num_grasps else slice(None)  # clear ones first
-        poses, widths = poses[keep], np.clip(width.double().numpy()[keep], 0.0, self.model_gripper.max_width)
+        cap = int(np.ceil(self.oversample * num_grasps))
+        batch = int(np.ceil(min(self.oversample, OVERSAMPLE_BATCH) * num_grasps))
+        obstacles = self._obstacles(pts, up.viewpoint)
+        poses, widths, rank = np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0, int)
+        while len(rank) < cap and (not len(rank) or (rank <= 1).sum() < num_grasps):   # until enough are clear
+            k = min(batch, cap - len(rank))
+            with torch.no_grad():
+                z = self._latents(shape.expand(k, -1), g)
+                v, width = self.vae.decode(z, shape.expand(k, -1))
+            p, r = self._cleared(decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin), obstacles)
+            poses, widths, rank = np.r_[poses, p], np.r_[widths, width.double().numpy()], np.r_[rank, r]
+        keep = np.argsort(rank, kind="stable")[:num_grasps] if len(rank) > num_grasps else slice(None)  # clear first
+        poses, widths = poses[keep], np.clip(widths[keep], 0.0, self.model_gripper.max_width)
         grasps = GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
         return grasps.transformed(T_cloud_up, cloud.frame)
 
