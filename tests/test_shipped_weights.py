@@ -131,10 +131,10 @@ def test_task_sampling_on_a_camera_frame_cloud_uses_the_cameras_up(box):
         gen.generate(in_cam, 20, seed=1)
 
 
-def test_more_grasps_are_drawn_only_while_too_few_are_clear_and_wider_margins_come_first(box, monkeypatch):
+def test_more_grasps_are_drawn_only_while_too_few_are_clear(box, monkeypatch):
     """``oversample=4`` (the default) draws batches of twice the grasps asked for until as many
     are clear as decoded, at most 4x: one batch on the box's views at the 3 mm clearance, two
-    at 10 mm. Of the clear ones, those that keep 5 mm come first."""
+    at 10 mm, and then the clear ones come first."""
     from graspapp.geometry.gripper import CLEAR, clear_of_points
     from graspapp.perception.cloud import mirrored_far_side, model_input_points
     clouds, _ = box
@@ -143,11 +143,11 @@ def test_more_grasps_are_drawn_only_while_too_few_are_clear_and_wider_margins_co
     monkeypatch.setattr(gen.vae, "decode", lambda z, shape: (sizes.append(len(z)), decode(z, shape))[1])
     for cloud in clouds:
         sizes.clear()
-        gs = gen.generate(cloud, 50, seed=1)
-        assert sizes == [100]
-        pts = model_input_points(cloud, 1024, 1)
-        wide = clear_of_points(gs.poses, np.r_[pts, mirrored_far_side(pts, cloud.viewpoint)], GRIPPER, 0.005,
-                               max_shift=0.0, max_back=0.0)[1] == CLEAR
-        assert wide.sum() >= 25 and (np.diff(wide.astype(int)) <= 0).all(), wide.astype(int)
+        assert len(gen.generate(cloud, 50, seed=1)) == 50 and sizes == [100]
         sizes.clear()
-        assert len(strict.generate(cloud, 50, seed=1)) == 50 and sizes == [100, 100]
+        gs = strict.generate(cloud, 50, seed=1)
+        assert len(gs) == 50 and sizes == [100, 100]
+        pts = model_input_points(cloud, 1024, 1)
+        state = clear_of_points(gs.poses, np.r_[pts, mirrored_far_side(pts, cloud.viewpoint)], GRIPPER, 0.01,
+                                max_shift=0.0, max_back=0.0)[1]
+        assert (np.diff((state == CLEAR).astype(int)) <= 0).all(), state   # the clear ones first

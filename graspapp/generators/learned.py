@@ -30,11 +30,10 @@ and on real shapes most of the failures that costs are fingers that start inside
 pipeline's camera-frame clouds carry): clear of the unseen far side as well, the seen points
 reflected through the centre the view allows (``graspapp.perception.mirrored_far_side``).
 ``oversample`` (default ``DEFAULT_OVERSAMPLE``; 1 with ``clearance=0``, which turns the step
-off): up to that many times the grasps asked for are drawn, in batches of twice that number,
-until as many as were asked for are clear as decoded; those come first (the ones that keep
-``PREFERRED_CLEARANCE`` before the rest), then the moved ones, then those no offset frees, each
-group in the order drawn. On the real shapes grasps that needed no move hold 0.88 (0.91 those
-that keep 5 mm), moved ones 0.43.
+off): up to that many times the grasps asked for are drawn, in batches of twice the number
+asked for (``OVERSAMPLE_BATCH``), until as many as were asked for are clear as decoded; those come first, then the moved
+ones, then those no offset frees, each group in the order drawn. On the real shapes grasps
+that needed no move hold 0.88, moved ones 0.43.
 
 Example::
 
@@ -76,12 +75,11 @@ DEFAULT_CLEARANCE = 0.003
 # real-shape median goes from 0.725 to 0.850, the 36 new objects' from 0.597 to 0.742 (33
 # better, 0 worse), at 88 ms for 100 grasps against 38 (docs/benchmarks.md).
 DEFAULT_MIRROR = True
-# ... up to 4x drawn, in batches of 2x, until enough are clear, and those that keep 5 mm first:
-# the real-shape median 0.850 -> 0.903 (8 better, 0 worse), the 36 new objects' 0.742 -> 0.772
-# (26 / 3); the second batch costs only on views where fewer than half are clear.
+# ... up to 4x drawn, in batches of 2x, until enough are clear: the real-shape median 0.850 ->
+# 0.890 (6 better, 0 worse), the 36 new objects' 0.742 -> 0.765 (20 / 4), as much as 4x in one
+# batch, whose cost the second batch adds only on views where fewer than half are clear.
 DEFAULT_OVERSAMPLE = 4.0
 OVERSAMPLE_BATCH = 2.0
-PREFERRED_CLEARANCE = 0.005
 
 
 class LatentGraspGenerator(GraspGenerator):
@@ -135,17 +133,10 @@ class LatentGraspGenerator(GraspGenerator):
 
     def _cleared(self, poses: np.ndarray, obstacles: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Decoded poses moved clear of ``obstacles`` (same frame), if ``clearance``. -> (poses,
-        rank (N,): 0 clear as decoded by ``PREFERRED_CLEARANCE``, 1 clear as decoded, 2 moved,
-        3 no offset frees it)."""
+        ``clear_of_points`` state)."""
         if not self.clearance:
-            return poses, np.zeros(len(poses), int)
-        poses, state = clear_of_points(poses, obstacles, self.model_gripper, self.clearance)
-        rank = state + 1
-        clear = np.flatnonzero(state == CLEAR)
-        wide = clear_of_points(poses[clear], obstacles, self.model_gripper, max(self.clearance, PREFERRED_CLEARANCE),
-                               max_shift=0.0, max_back=0.0)[1] == CLEAR
-        rank[clear[wide]] = 0
-        return poses, rank
+            return poses, np.full(len(poses), CLEAR)
+        return clear_of_points(poses, obstacles, self.model_gripper, self.clearance)
 
     def _latents(self, shape: torch.Tensor, g: torch.Generator) -> torch.Tensor:
         """Latents (K, L) for the K rows of ``shape``: the sampler's, or N(0, I) for GraspVAE."""
@@ -201,15 +192,15 @@ class LatentGraspGenerator(GraspGenerator):
         cap = int(np.ceil(self.oversample * num_grasps))
         batch = int(np.ceil(min(self.oversample, OVERSAMPLE_BATCH) * num_grasps))
         obstacles = self._obstacles(pts, up.viewpoint)
-        poses, widths, rank = np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0, int)
-        while len(rank) < cap and (not len(rank) or (rank <= 1).sum() < num_grasps):   # until enough are clear
-            k = min(batch, cap - len(rank))
+        poses, widths, state = np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0, int)
+        while len(state) < cap and (state == CLEAR).sum() < num_grasps:   # until enough are clear as decoded
+            k = min(batch, cap - len(state))
             with torch.no_grad():
                 z = self._latents(shape.expand(k, -1), g)
                 v, width = self.vae.decode(z, shape.expand(k, -1))
-            p, r = self._cleared(decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin), obstacles)
-            poses, widths, rank = np.r_[poses, p], np.r_[widths, width.double().numpy()], np.r_[rank, r]
-        keep = np.argsort(rank, kind="stable")[:num_grasps] if len(rank) > num_grasps else slice(None)  # clear first
+            p, s = self._cleared(decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin), obstacles)
+            poses, widths, state = np.r_[poses, p], np.r_[widths, width.double().numpy()], np.r_[state, s]
+        keep = np.argsort(state, kind="stable")[:num_grasps] if len(state) > num_grasps else slice(None)  # clear first
         poses, widths = poses[keep], np.clip(widths[keep], 0.0, self.model_gripper.max_width)
         grasps = GraspSet(poses, widths, np.ones(num_grasps), cloud.frame, MODEL_GRIPPER)
         return grasps.transformed(T_cloud_up, cloud.frame)

@@ -15,8 +15,8 @@ from pathlib import Path
 from safetensors.torch import load_file
 
 from graspapp.errors import InputError
-from graspapp.generators.learned import (DEFAULT_CLEARANCE, DEFAULT_OVERSAMPLE, OVERSAMPLE_BATCH, PREFERRED_CLEARANCE,
-                                        SHAPE_GUIDANCE, SHAPE_GUIDANCE_T_MAX)
+from graspapp.generators.learned import (DEFAULT_CLEARANCE, DEFAULT_OVERSAMPLE, OVERSAMPLE_BATCH, SHAPE_GUIDANCE,
+                                        SHAPE_GUIDANCE_T_MAX)
 from graspapp.models.checkpoint import WEIGHTS_DIR, unfinished
 
 PARTS = ("vae", "ddm", "task", "classifier")
@@ -55,8 +55,7 @@ def export_weights(run: Path, name: str, evals: list[Path]) -> Path:
     lines += ["", f"Decoded grasps are moved {DEFAULT_CLEARANCE * 1000:g} mm clear of the observed cloud (generator "
               "option `clearance`; `clearance=0` turns it off), and of its far side mirrored through the centre the "
               f"view allows (`mirror`); up to {DEFAULT_OVERSAMPLE:g}x the grasps asked for are drawn, in batches of "
-              f"{OVERSAMPLE_BATCH:g}x until as many are clear as decoded, and those come first, the ones that keep "
-              f"{PREFERRED_CLEARANCE * 1000:g} mm before the rest (`oversample`)."]
+              f"{OVERSAMPLE_BATCH:g}x until as many are clear as decoded, and those come first (`oversample`)."]
     if evals:
         lines += ["", "## Measured", ""]
         for e in evals:
