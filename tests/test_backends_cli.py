@@ -121,3 +121,16 @@ def test_each_ranker_brings_its_threshold():
         from_dict(PipelineConfig, {"ranking": {"threshold": 3.0}})
     with pytest.raises(ConfigError, match="num_grasps must be 1-10000"):
         from_dict(PipelineConfig, {"generator": {"num_grasps": -5}})
+
+
+def test_bench_sampling_times_every_sampler_in_one_run(tmp_path, capsys):
+    """``graspapp bench sampling`` builds each sampler, times them in interleaved repeats and
+    writes one row per sampler (seconds for 100 and 1000 grasps)."""
+    from graspapp.cli.main import main
+    assert main(["bench", "sampling", "--repeats", "2", "--samplers", "dpmsolver++:clearance=0,unipc:clearance=0",
+                 "--out", str(tmp_path)]) == 0
+    rows = {r["sampler"]: r for r in json.loads((tmp_path / "summary.json").read_text())["samplers"]}
+    assert list(rows) == ["dpmsolver++:clearance=0", "unipc:clearance=0"]
+    assert all(0 < r["100_s"] < r["1000_s"] for r in rows.values()), rows
+    assert rows["unipc:clearance=0"]["guidance"] == 3.0
+    assert "repeat 2 of 2" in capsys.readouterr().out
