@@ -134,7 +134,7 @@ def test_task_sampling_on_a_camera_frame_cloud_uses_the_cameras_up(box):
 def test_more_grasps_are_drawn_only_while_too_few_are_clear(box, monkeypatch):
     """``oversample=4`` (the default) draws batches of twice the grasps asked for until as many
     are clear as decoded, at most 4x: one batch on the box's views at the 3 mm clearance, two
-    at 10 mm, and then the clear ones come first."""
+    at 10 mm, and then the grasps no offset frees come last."""
     from graspapp.geometry.gripper import CLEAR, clear_of_points
     from graspapp.perception.cloud import mirrored_far_side, model_input_points
     clouds, _ = box
@@ -150,4 +150,4 @@ def test_more_grasps_are_drawn_only_while_too_few_are_clear(box, monkeypatch):
         pts = model_input_points(cloud, 1024, 1)
         state = clear_of_points(gs.poses, np.r_[pts, mirrored_far_side(pts, cloud.viewpoint)], GRIPPER, 0.01,
                                 max_shift=0.0, max_back=0.0)[1]
-        assert (np.diff((state == CLEAR).astype(int)) <= 0).all(), state   # the clear ones first
+        assert (np.diff((state == CLEAR).astype(int)) <= 0).all(), state   # clear (as decoded or moved) first

@@ -132,7 +132,7 @@ def run_sampling(args) -> int:
         gens[name].generate(cloud, 10, seed=0)  # warm-up (imports, allocator)
         kind = opts.get("sampler", base)  # graspvae, ddpm, ddim, dpmsolver++, unipc
         steps[name] = {"graspvae": 0, "ddpm": 1000, "ddim": 100}.get(kind, 10)
-    # repeats interleaved across the samplers: this machine's speed drifts by up to 1.6x over
+    # repeats interleaved across the samplers: this machine's speed drifts by up to 2x over
     # minutes, and a drift then slows every sampler alike instead of the ones timed during it
     times = {(name, n): [] for name in names for n in (100, 1000)}
     for n in (100, 1000):
