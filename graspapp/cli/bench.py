@@ -144,12 +144,9 @@ def run_sampling(args) -> int:
                 t0 = time.perf_counter()
                 gens[name].generate(cloud, n, seed=r)
                 times[name, n].append(time.perf_counter() - t0)
-    rows = []
-    for name in names:
-        rows.append({"sampler": name, "100_s": float(np.median(times[name, 100])),
-                     "1000_s": float(np.median(times[name, 1000])),
-                     "guidance": gens[name].guidance if specs[name] != "graspvae" else None,
-                     "success_median": success.get(specs[name], {}).get("median")})
+    rows = [{"sampler": name, "100_s": float(np.median(times[name, 100])), "1000_s": float(np.median(times[name, 1000])),
+             "guidance": gens[name].guidance if specs[name] != "graspvae" else None,
+             "success_median": success.get(specs[name], {}).get("median")} for name in names]
     w = max([15, *(len(row["sampler"]) for row in rows)])
     print(f"\n{'sampler':{w}s} {'steps':>6s} {'guidance':>8s} {'100 grasps':>11s} {'1000 grasps':>12s} {'success':>8s}   "
           f"(median of {args.repeats}, {args.threads} thread(s), encoding included)")

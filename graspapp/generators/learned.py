@@ -194,10 +194,9 @@ class LatentGraspGenerator(GraspGenerator):
         obstacles = self._obstacles(pts, up.viewpoint)
         poses, widths, state = np.zeros((0, 4, 4)), np.zeros(0), np.zeros(0, int)
         while len(state) < cap and (state == CLEAR).sum() < num_grasps:   # until enough are clear as decoded
-            k = min(batch, cap - len(state))
+            shapes = shape.expand(min(batch, cap - len(state)), -1)
             with torch.no_grad():
-                z = self._latents(shape.expand(k, -1), g)
-                v, width = self.vae.decode(z, shape.expand(k, -1))
+                v, width = self.vae.decode(self._latents(shapes, g), shapes)
             p, s = self._cleared(decode_grasps(v.double().numpy(), centroid, self.vae.cfg.grasp_origin), obstacles)
             poses, widths, state = np.r_[poses, p], np.r_[widths, width.double().numpy()], np.r_[state, s]
         keep = np.argsort(state, kind="stable")[:num_grasps] if len(state) > num_grasps else slice(None)  # clear first
