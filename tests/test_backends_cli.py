@@ -125,12 +125,26 @@ def test_each_ranker_brings_its_threshold():
 
 def test_bench_sampling_times_every_sampler_in_one_run(tmp_path, capsys):
     """``graspapp bench sampling`` builds each sampler, times them in interleaved repeats and
-    writes one row per sampler (seconds for 100 and 1000 grasps)."""
+    writes one row per sampler (seconds for 100 and 1000 grasps) and the CPU share stolen meanwhile."""
     from graspapp.cli.main import main
     assert main(["bench", "sampling", "--repeats", "2", "--samplers", "dpmsolver++:clearance=0,unipc:clearance=0",
                  "--out", str(tmp_path)]) == 0
-    rows = {r["sampler"]: r for r in json.loads((tmp_path / "summary.json").read_text())["samplers"]}
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    rows = {r["sampler"]: r for r in summary["samplers"]}
     assert list(rows) == ["dpmsolver++:clearance=0", "unipc:clearance=0"]
+    assert 0.0 <= summary["cpu_steal"] <= 1.0  # Linux: /proc/stat's steal column
     assert all(0 < r["100_s"] < r["1000_s"] for r in rows.values()), rows
     assert rows["unipc:clearance=0"]["guidance"] == 3.0
-    assert "repeat 2 of 2" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "repeat 2 of 2" in out and "CPU time stolen by the hypervisor during the run" in out
+
+
+def test_stolen_time_is_the_steal_column_over_all_columns(monkeypatch):
+    """user nice system idle iowait irq softirq steal: 30 of 100 ticks stolen."""
+    from graspapp.cli.common import StolenTime
+    reads = iter([[0] * 10, [40, 0, 10, 20, 0, 0, 0, 30, 0, 0]])
+    monkeypatch.setattr(StolenTime, "_read", staticmethod(lambda: next(reads)))
+    steal = StolenTime()
+    assert steal.share() == 0.3
+    monkeypatch.setattr(StolenTime, "_read", staticmethod(lambda: None))
+    assert StolenTime().share() is None and "not known" in StolenTime().line()

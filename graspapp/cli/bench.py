@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from graspapp.cli.common import Progress, add_config_args, add_test_settings_arg, pipeline_config, test_settings
+from graspapp.cli.common import Progress, StolenTime, add_config_args, add_test_settings_arg, pipeline_config, test_settings
 
 STAGES = ("perceive", "generate", "rank", "plan")
 
@@ -85,7 +85,7 @@ def run_pipeline(args) -> int:
     objects = expand_objects(args.objects or ["cube_5cm", "cylinder_can", "mug_pb", "duck"])
     pipe = Pipeline(cfg)
     jobs = [(o, args.seed + k) for o in objects for k in range(args.trials)]
-    progress = Progress(len(jobs), "bench")
+    progress, steal = Progress(len(jobs), "bench"), StolenTime()
     times: dict[str, list[float]] = {s: [] for s in STAGES + ("observation -> plan",)}
     for obj, seed in jobs:
         r = run_trial(pipe, obj, seed)
@@ -102,10 +102,12 @@ def run_pipeline(args) -> int:
     for k, row in rows.items():
         if row["n"]:
             print(f"{k:22s} {row['n']:4d} {row['median_s'] * 1000:10.1f} {row['p90_s'] * 1000:10.1f}")
+    print(steal.line())
     out = args.out or Path("out") / time.strftime("bench-pipeline-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"robot": cfg.robot, "generator": cfg.generator.name,
-                                                  "ranker": cfg.ranking.name, "stages": rows}, indent=2))
+                                                  "ranker": cfg.ranking.name, "stages": rows,
+                                                  "cpu_steal": steal.share()}, indent=2))
     return 0
 
 
@@ -135,6 +137,7 @@ def run_sampling(args) -> int:
     # repeats interleaved across the samplers: this machine's speed drifts by up to 2x over
     # minutes, and a drift then slows every sampler alike instead of the ones timed during it
     times = {(name, n): [] for name in names for n in (100, 1000)}
+    steal = StolenTime()
     for n in (100, 1000):
         for r in range(args.repeats):
             print(f"{n} grasps: repeat {r + 1} of {args.repeats}", flush=True)
@@ -155,10 +158,12 @@ def run_sampling(args) -> int:
         g = f"{row['guidance']:g}" if row["guidance"] is not None else "-"
         print(f"{row['sampler']:{w}s} {steps[row['sampler']]:6d} {g:>8s} "
               f"{row['100_s']:10.3f}s {row['1000_s']:11.3f}s {sc:>8s}")
+    print(steal.line())
     out = args.out or Path("out") / time.strftime("bench-sampling-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"weights": args.weights, "threads": args.threads,
-                                                  "repeats": args.repeats, "samplers": rows}, indent=2))
+                                                  "repeats": args.repeats, "samplers": rows,
+                                                  "cpu_steal": steal.share()}, indent=2))
     return 0
 
 
@@ -269,6 +274,7 @@ def run_data(args) -> int:
     families = tuple(args.families.split(","))
     with worker_pool(args.workers) as pool:
         for phase, n in (("warm-up", 20), ("timed", args.candidates)):
+            steal = StolenTime()  # the last (timed) pass's is reported
             preset = DataPreset(families=families, objects_per_family=1, candidates_per_object=n, seed=args.seed,
                                 test=test)
             folder = out / phase
@@ -286,9 +292,10 @@ def run_data(args) -> int:
     busy = sum(timings.values()) / args.workers
     print(f"{'all':12s} {wall:8.2f} {total / wall:9.1f}   wall clock (the last objects leave workers idle)")
     print(f"{'all, busy':12s} {busy:8.2f} {total / busy:9.1f}   object seconds / workers (a long run's rate)")
+    print(steal.line())
     (out / "summary.json").write_text(json.dumps({"families": list(families), "candidates": args.candidates,
                                                   "workers": args.workers, "seed": args.seed, "test": asdict(test),
                                                   "wall_s": wall,
                                                   "grasps_per_s": total / wall, "grasps_per_busy_s": total / busy,
-                                                  "object_s": timings}, indent=2))
+                                                  "object_s": timings, "cpu_steal": steal.share()}, indent=2))
     return 0

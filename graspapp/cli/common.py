@@ -89,3 +89,35 @@ class Progress:
         eta = el / self.done * (self.total - self.done)
         print(f"[{self.label} {self.done}/{self.total}] {text}  ({el:.0f} s elapsed, ETA {eta:.0f} s)",
               file=sys.stderr, flush=True)
+
+
+class StolenTime:
+    """The share of CPU time a hypervisor took from this virtual machine between its start
+    and ``share()``: /proc/stat's steal column over all its columns (Linux; None where
+    the file or the column is missing). A timing measured at a steal share s ran on
+    about 1 - s of the CPU."""
+
+    def __init__(self):
+        self.start = self._read()
+
+    @staticmethod
+    def _read() -> list[int] | None:
+        try:
+            fields = Path("/proc/stat").read_text().splitlines()[0].split()
+        except OSError:
+            return None
+        return [int(x) for x in fields[1:]] if fields[0] == "cpu" and len(fields) > 8 else None
+
+    def share(self) -> float | None:
+        end = self._read()
+        if self.start is None or end is None:
+            return None
+        d = [b - a for a, b in zip(self.start, end)]
+        return d[7] / sum(d) if sum(d) > 0 else 0.0
+
+    def line(self) -> str:
+        s = self.share()
+        if s is None:
+            return "CPU time stolen by the hypervisor: not known (no /proc/stat)"
+        return f"CPU time stolen by the hypervisor during the run: {100 * s:.0f} %" + (
+            f" (timings about {1 / (1 - s):.1f}x an idle machine's)" if 0.05 <= s < 1 else "")
