@@ -132,7 +132,8 @@ def test_bench_sampling_times_every_sampler_in_one_run(tmp_path, capsys):
     summary = json.loads((tmp_path / "summary.json").read_text())
     rows = {r["sampler"]: r for r in summary["samplers"]}
     assert list(rows) == ["dpmsolver++:clearance=0", "unipc:clearance=0"]
-    assert 0.0 <= summary["cpu_steal"] <= 1.0  # Linux: /proc/stat's steal column
+    if sys.platform.startswith("linux"):  # /proc/stat's steal column; None elsewhere
+        assert 0.0 <= summary["cpu_steal"] <= 1.0
     assert all(0 < r["100_s"] < r["1000_s"] for r in rows.values()), rows
     assert rows["unipc:clearance=0"]["guidance"] == 3.0
     out = capsys.readouterr().out

@@ -92,8 +92,8 @@ class Progress:
 
 
 class StolenTime:
-    """The share of CPU time a hypervisor took from this virtual machine between its start
-    and ``share()``: /proc/stat's steal column over all its columns (Linux; None where
+    """The share of CPU time a hypervisor took from this virtual machine between the
+    object's creation and ``share()``: /proc/stat's steal column over all its columns (Linux; None where
     the file or the column is missing). A timing measured at a steal share s ran on
     about 1 - s of the CPU."""
 
