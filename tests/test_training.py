@@ -10,6 +10,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from graspapp.config import from_dict
+from graspapp.errors import ConfigError
 from graspapp.data.generate import DataPreset, generate
 from graspapp.data.render import render_dataset
 from graspapp.training.stages import TrainConfig, synthetic_negatives, train_stage
@@ -46,6 +47,19 @@ def run(dataset, tmp_path_factory):
     for stage in ("vae", "ddm", "task", "classifier"):
         train_stage(cfg, stage, run)
     return run
+
+
+def test_vae_init_starts_from_those_weights_and_refuses_another_vae(dataset, run, tmp_path):
+    """vae_init: at learning rate 0 the trained VAE is the one it started from; a VAE of
+    another shape is a one-line error naming the field."""
+    cfg = _cfg(dataset, vae_init=str(run), vae=dict(TINY["vae"], lr=0.0))
+    train_stage(cfg, "vae", tmp_path / "warm")
+    start, warm = load_file(run / "vae.safetensors"), load_file(tmp_path / "warm" / "vae.safetensors")
+    assert start.keys() == warm.keys() and all(torch.equal(start[k], warm[k]) for k in start)
+    assert json.loads((tmp_path / "warm" / "vae.json").read_text())["vae_init"]["weights"] == str(run)
+    other = _cfg(dataset, vae_init=str(run), model=dict(TINY["model"], latent_dim=TINY["model"]["latent_dim"] + 1))
+    with pytest.raises(ConfigError, match="model.latent_dim"):
+        train_stage(other, "vae", tmp_path / "other")
 
 
 def test_every_stage_writes_weights_card_metrics(run):

@@ -44,7 +44,7 @@ from torch import nn
 from graspapp.config import to_dict
 from graspapp.errors import ConfigError, InputError
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
-from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from
+from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from, resolve_weights
 from graspapp.models.classifier import GraspClassifier, gripper_points
 from graspapp.models.graspldm import WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
 from graspapp.training.datasets import GraspDataset
@@ -84,6 +84,7 @@ class TrainConfig:
     cache_clouds: int = 16
     ddm_latents: str = "sample"     # the diffusion stages learn z = mu + sigma * eps ("sample", the paper) or mu ("mean")
     standardise_latents: bool = False  # True: diffusion on latents scaled to unit variance per dimension
+    vae_init: str = ""              # vae: start from these VAE weights (shipped name or run), e.g. graspldm_single
     classifier_crop: int = 96
     synthetic_negatives: float = 0.25
     generated_grasps: int = 0       # classifier: grasps per view from this run's own GraspLDM, physics-labelled (0: off)
@@ -328,7 +329,17 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
                           splits=splits, origin=cfg.model.grasp_origin)
         meta["train_objects"] = len(ds)
-        objective = VAEObjective(GraspVAE(cfg.model), cfg, sc.steps)
+        vae = GraspVAE(cfg.model)
+        if cfg.vae_init:  # a warm start (docs/experiments.md 2026-12-21: fits new data that from scratch underfits)
+            src, card = load_part(resolve_weights(cfg.vae_init), "vae")
+            theirs, ours = to_dict(model_config_from(card)), to_dict(cfg.model)
+            differ = [k for k in ours if k not in DIFFUSION_FIELDS and theirs[k] != ours[k]]
+            if differ:
+                raise ConfigError(f"vae_init '{cfg.vae_init}' has another VAE: " + ", ".join(
+                    f"model.{k} {theirs[k]} (config: {ours[k]})" for k in differ) + "; set them to match or drop vae_init")
+            vae.load_state_dict(src.state_dict())
+            meta["vae_init"] = {"weights": cfg.vae_init, "sha256": card.get("weights_sha256")}
+        objective = VAEObjective(vae, cfg, sc.steps)
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
 
     if stage in ("ddm", "task"):
