@@ -148,4 +148,4 @@ def test_stolen_time_is_the_steal_column_over_all_columns(monkeypatch):
     steal = StolenTime()
     assert steal.share() == 0.3
     monkeypatch.setattr(StolenTime, "_read", staticmethod(lambda: None))
-    assert StolenTime().share() is None and "not known" in StolenTime().line()
+    assert StolenTime().share() is None and "not known" in StolenTime.line(None)

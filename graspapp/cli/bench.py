@@ -102,12 +102,13 @@ def run_pipeline(args) -> int:
     for k, row in rows.items():
         if row["n"]:
             print(f"{k:22s} {row['n']:4d} {row['median_s'] * 1000:10.1f} {row['p90_s'] * 1000:10.1f}")
-    print(steal.line())
+    stolen = steal.share()
+    print(StolenTime.line(stolen))
     out = args.out or Path("out") / time.strftime("bench-pipeline-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"robot": cfg.robot, "generator": cfg.generator.name,
                                                   "ranker": cfg.ranking.name, "stages": rows,
-                                                  "cpu_steal": steal.share()}, indent=2))
+                                                  "cpu_steal": stolen}, indent=2))
     return 0
 
 
@@ -158,12 +159,13 @@ def run_sampling(args) -> int:
         g = f"{row['guidance']:g}" if row["guidance"] is not None else "-"
         print(f"{row['sampler']:{w}s} {steps[row['sampler']]:6d} {g:>8s} "
               f"{row['100_s']:10.3f}s {row['1000_s']:11.3f}s {sc:>8s}")
-    print(steal.line())
+    stolen = steal.share()
+    print(StolenTime.line(stolen))
     out = args.out or Path("out") / time.strftime("bench-sampling-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"weights": args.weights, "threads": args.threads,
                                                   "repeats": args.repeats, "samplers": rows,
-                                                  "cpu_steal": steal.share()}, indent=2))
+                                                  "cpu_steal": stolen}, indent=2))
     return 0
 
 
@@ -274,7 +276,7 @@ def run_data(args) -> int:
     families = tuple(args.families.split(","))
     with worker_pool(args.workers) as pool:
         for phase, n in (("warm-up", 20), ("timed", args.candidates)):
-            steal = StolenTime()  # the last (timed) pass's is reported
+            steal = StolenTime()  # the timed pass, the last, is the one reported
             preset = DataPreset(families=families, objects_per_family=1, candidates_per_object=n, seed=args.seed,
                                 test=test)
             folder = out / phase
@@ -283,6 +285,7 @@ def run_data(args) -> int:
             t0 = time.perf_counter()
             timings = dict(pool.imap_unordered(timed_worker, jobs))
             wall = time.perf_counter() - t0
+            stolen = steal.share()
             print(f"{phase}: {len(jobs)} objects x {n} candidates in {wall:.1f} s", flush=True)
     total = len(families) * args.candidates
     print(f"\n{'family':12s} {'seconds':>8s} {'grasps/s':>9s}   (one object each, {args.candidates} candidates, "
@@ -292,10 +295,10 @@ def run_data(args) -> int:
     busy = sum(timings.values()) / args.workers
     print(f"{'all':12s} {wall:8.2f} {total / wall:9.1f}   wall clock (the last objects leave workers idle)")
     print(f"{'all, busy':12s} {busy:8.2f} {total / busy:9.1f}   object seconds / workers (a long run's rate)")
-    print(steal.line())
+    print(StolenTime.line(stolen))
     (out / "summary.json").write_text(json.dumps({"families": list(families), "candidates": args.candidates,
                                                   "workers": args.workers, "seed": args.seed, "test": asdict(test),
                                                   "wall_s": wall,
                                                   "grasps_per_s": total / wall, "grasps_per_busy_s": total / busy,
-                                                  "object_s": timings, "cpu_steal": steal.share()}, indent=2))
+                                                  "object_s": timings, "cpu_steal": stolen}, indent=2))
     return 0

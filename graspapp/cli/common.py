@@ -93,9 +93,9 @@ class Progress:
 
 class StolenTime:
     """The share of CPU time a hypervisor took from this virtual machine between the
-    object's creation and ``share()``: /proc/stat's steal column over all its columns (Linux; None where
-    the file or the column is missing). A timing measured at a steal share s ran on
-    about 1 - s of the CPU."""
+    object's creation and ``share()``: /proc/stat's steal column over all its columns
+    (Linux; None where the file or the column is missing). A timing measured at a steal
+    share s ran on about 1 - s of the CPU."""
 
     def __init__(self):
         self.start = self._read()
@@ -115,9 +115,10 @@ class StolenTime:
         d = [b - a for a, b in zip(self.start, end)]
         return d[7] / sum(d) if sum(d) > 0 else 0.0
 
-    def line(self) -> str:
-        s = self.share()
-        if s is None:
+    @staticmethod
+    def line(share: float | None) -> str:
+        """The printed line for a ``share()``."""
+        if share is None:
             return "CPU time stolen by the hypervisor: not known (no /proc/stat)"
-        return f"CPU time stolen by the hypervisor during the run: {100 * s:.0f} %" + (
-            f" (timings about {1 / (1 - s):.1f}x an idle machine's)" if 0.05 <= s < 1 else "")
+        return f"CPU time stolen by the hypervisor during the run: {100 * share:.0f} %" + (
+            f" (timings about {1 / (1 - share):.1f}x an idle machine's)" if 0.05 <= share < 1 else "")
