@@ -1,6 +1,7 @@
 """Training plumbing on a tiny dataset: every stage runs, resumes to identical weights,
 saves safetensors that the generators and ranker load; evaluation commands run end to end."""
 
+import hashlib
 import json
 import os
 
@@ -49,14 +50,19 @@ def run(dataset, tmp_path_factory):
     return run
 
 
-def test_vae_init_starts_from_those_weights_and_refuses_another_vae(dataset, run, tmp_path):
-    """vae_init: at learning rate 0 the trained VAE is the one it started from; a VAE of
-    another shape is a one-line error naming the field."""
+def test_vae_init_starts_from_those_weights_and_refuses_another_vae(dataset, run, tmp_path, monkeypatch):
+    """vae_init: at learning rate 0 the trained VAE is the one it started from, and the card
+    and the exported model card name it; a VAE of another shape is a one-line error naming
+    the field."""
+    import graspapp.training.export as export
     cfg = _cfg(dataset, vae_init=str(run), vae=dict(TINY["vae"], lr=0.0))
     train_stage(cfg, "vae", tmp_path / "warm")
     start, warm = load_file(run / "vae.safetensors"), load_file(tmp_path / "warm" / "vae.safetensors")
     assert start.keys() == warm.keys() and all(torch.equal(start[k], warm[k]) for k in start)
-    assert json.loads((tmp_path / "warm" / "vae.json").read_text())["vae_init"]["weights"] == str(run)
+    init = json.loads((tmp_path / "warm" / "vae.json").read_text())["vae_init"]
+    assert init == {"weights": str(run), "sha256": hashlib.sha256((run / "vae.safetensors").read_bytes()).hexdigest()}
+    monkeypatch.setattr(export, "WEIGHTS_DIR", tmp_path / "weights")
+    assert init["sha256"] in (export.export_weights(tmp_path / "warm", "warm", []) / "MODEL_CARD.md").read_text()
     other = _cfg(dataset, vae_init=str(run), model=dict(TINY["model"], latent_dim=TINY["model"]["latent_dim"] + 1))
     with pytest.raises(ConfigError, match="model.latent_dim"):
         train_stage(other, "vae", tmp_path / "other")

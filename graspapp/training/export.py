@@ -48,6 +48,10 @@ def export_weights(run: Path, name: str, evals: list[Path]) -> Path:
                 f"{'train objects' if card.get('train_objects') else 'cached latents'}), {card['view']} clouds")
         final = ", ".join(f"{k} {v}" for k, v in card.get("final", {}).items() if k not in ("step", "lr"))
         lines.append(f"| {p} | {n / 1e6:.2f} M | {data} | {card['steps_done']} | {card['wall_s'] / 60:.1f} min | {final} |")
+    init = cards.get("vae", {}).get("vae_init")
+    if init:
+        lines += ["", f"The VAE was trained on from the VAE of `{init['weights']}` (`vae_init`; its weights' SHA-256 "
+                  f"`{init['sha256']}`), not from scratch."]
     if cards.get("ddm", {}).get("config", {}).get("shape_dropout", 0.0) > 0:
         lines += ["", f"Sampling default: classifier-free guidance on the shape, scale {SHAPE_GUIDANCE:g} on the "
                   f"timesteps t < {SHAPE_GUIDANCE_T_MAX} (generator options `guidance`, `guidance_t_max`; "

@@ -331,14 +331,16 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         meta["train_objects"] = len(ds)
         vae = GraspVAE(cfg.model)
         if cfg.vae_init:  # a warm start (docs/experiments.md 2026-12-21: fits new data that from scratch underfits)
-            src, card = load_part(resolve_weights(cfg.vae_init), "vae")
+            src_dir = resolve_weights(cfg.vae_init)
+            src, card = load_part(src_dir, "vae")
             theirs, ours = to_dict(model_config_from(card)), to_dict(cfg.model)
             differ = [k for k in ours if k not in DIFFUSION_FIELDS and theirs[k] != ours[k]]
             if differ:
                 raise ConfigError(f"vae_init '{cfg.vae_init}' has another VAE: " + ", ".join(
                     f"model.{k} {theirs[k]} (config: {ours[k]})" for k in differ) + "; set them to match or drop vae_init")
             vae.load_state_dict(src.state_dict())
-            meta["vae_init"] = {"weights": cfg.vae_init, "sha256": card.get("weights_sha256")}
+            meta["vae_init"] = {"weights": cfg.vae_init,
+                                "sha256": hashlib.sha256((src_dir / "vae.safetensors").read_bytes()).hexdigest()}
         objective = VAEObjective(vae, cfg, sc.steps)
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
 
