@@ -50,7 +50,7 @@ def export_weights(run: Path, name: str, evals: list[Path]) -> Path:
         lines.append(f"| {p} | {n / 1e6:.2f} M | {data} | {card['steps_done']} | {card['wall_s'] / 60:.1f} min | {final} |")
     init = cards.get("vae", {}).get("vae_init")
     if init:
-        lines += ["", f"The VAE was trained on from the VAE of `{init['weights']}` (`vae_init`; its weights' SHA-256 "
+        lines += ["", f"The VAE started from the VAE of `{init['weights']}` (`vae_init`; its weights' SHA-256 "
                   f"`{init['sha256']}`), not from scratch."]
     if cards.get("ddm", {}).get("config", {}).get("shape_dropout", 0.0) > 0:
         lines += ["", f"Sampling default: classifier-free guidance on the shape, scale {SHAPE_GUIDANCE:g} on the "
