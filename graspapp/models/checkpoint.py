@@ -28,6 +28,11 @@ DEFAULT_WEIGHTS = "graspldm_single"
 LEGACY_IDENTITY_BUFFERS = ("latent_mean", "latent_std")  # absent from checkpoints of before 2026-12-17
 
 
+def file_sha256(path: Path) -> str:
+    """The SHA-256 hex digest of a file (weights' cards name theirs as ``weights_sha256``)."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
 def list_weights() -> list[str]:
     return sorted(p.name for p in WEIGHTS_DIR.iterdir() if (p / "vae.json").exists()) if WEIGHTS_DIR.is_dir() else []
 
@@ -79,7 +84,7 @@ def load_part(run: Path, part: str, allow_unfinished: bool = False) -> tuple[nn.
         model = LatentDenoiser(model_config_from(card), num_tasks=NUM_TASKS if part == "task" else 0)
     weights = run / f"{part}.safetensors"
     if "weights_sha256" in card and weights.exists() and \
-            hashlib.sha256(weights.read_bytes()).hexdigest() != card["weights_sha256"]:
+            file_sha256(weights) != card["weights_sha256"]:
         raise InputError(f"'{weights}' is not the file its card {card_path.name} describes (interrupted while "
                          f"saving?); resume the stage with `graspapp train {part} --out {run}`")
     try:

@@ -27,7 +27,6 @@ Example::
 
 from __future__ import annotations
 
-import hashlib
 import json
 import sys
 from dataclasses import dataclass, field
@@ -44,7 +43,7 @@ from torch import nn
 from graspapp.config import to_dict
 from graspapp.errors import ConfigError, InputError
 from graspapp.geometry.grasp_vector import TRANSLATION_SCALE
-from graspapp.models.checkpoint import NUM_TASKS, load_part, model_config_from, resolve_weights
+from graspapp.models.checkpoint import NUM_TASKS, file_sha256, load_part, model_config_from, resolve_weights
 from graspapp.models.classifier import GraspClassifier, gripper_points
 from graspapp.models.graspldm import WIDTH_SCALE, GraspLDMConfig, GraspVAE, LatentDenoiser, diffusion_loss
 from graspapp.training.datasets import GraspDataset
@@ -339,8 +338,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
                 raise ConfigError(f"vae_init '{cfg.vae_init}' has another VAE: " + ", ".join(
                     f"model.{k} {theirs[k]} (config: {ours[k]})" for k in differ) + "; set them to match or drop vae_init")
             vae.load_state_dict(src.state_dict())
-            meta["vae_init"] = {"weights": cfg.vae_init,
-                                "sha256": hashlib.sha256((src_dir / "vae.safetensors").read_bytes()).hexdigest()}
+            meta["vae_init"] = {"weights": cfg.vae_init, "sha256": file_sha256(src_dir / "vae.safetensors")}
         objective = VAEObjective(vae, cfg, sc.steps)
         return fit(objective, lambda s, r: _collate(ds, s, r, cfg.seed, sc.batch), run, stage, meta=meta, **common)
 
@@ -357,7 +355,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
         cache_path = run / f"{stage}_cache.safetensors"
         # the latents, and the denoiser trained on them, belong to one VAE
         vae_path = run / "vae.safetensors"
-        vae_id = hashlib.sha256(vae_path.read_bytes()).hexdigest()
+        vae_id = file_sha256(vae_path)
         if cache_path.exists():
             if not _cache_matches(cache_path, vae_path, vae_id):
                 raise InputError(f"the {stage} files in '{run}' were made with another VAE; delete {run}/{stage}_* and "

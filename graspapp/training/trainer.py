@@ -22,7 +22,6 @@ Example::
 from __future__ import annotations
 
 import csv
-import hashlib
 import json
 import os
 import sys
@@ -33,6 +32,8 @@ import torch
 from safetensors.torch import save_file
 from torch import nn
 from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+from graspapp.models.checkpoint import file_sha256
 
 
 def distributed() -> tuple[int, int]:
@@ -98,7 +99,7 @@ def fit(objective: nn.Module, batch_fn, run: Path, stage: str, *, steps: int, lr
         weights = {k: v.detach().cpu().contiguous() for k, v in averaged.module.state_dict().items()}
         wtmp = run / f".{stage}.safetensors.tmp"
         save_file(weights, wtmp)
-        digest = hashlib.sha256(wtmp.read_bytes()).hexdigest()
+        digest = file_sha256(wtmp)
         card = dict(meta, stage=stage, steps_done=step, steps=steps, wall_s=round(wall, 1), world_size=world,
                     device=str(device), final=last, weights_sha256=digest)
         ctmp = run / f".{stage}.json.tmp"
