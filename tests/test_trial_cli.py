@@ -47,6 +47,31 @@ def test_same_seed_same_trial():
     assert a["failure_reason"] is None or a["failure_reason"] in FAILURE_REASONS
 
 
+def test_recorded_object_pose_is_the_mesh_frame_of_a_urdf_with_an_inertial_origin(tmp_path):
+    """PyBullet reports a URDF body at its <inertial><origin>; the trial record's
+    ``object_pose_world`` is the mesh's frame (the visual mesh moved by it lies where the
+    body is)."""
+    import pybullet as pb
+    from graspapp.robots import load_robot
+    from graspapp.sim.scene import Workcell
+
+    trimesh.creation.box((0.05, 0.04, 0.03)).export(tmp_path / "box.obj")
+    (tmp_path / "model.urdf").write_text("""<robot name="offset_box"><link name="base">
+      <inertial><origin xyz="0.01 -0.005 0.008"/><mass value="0.1"/>
+        <inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/></inertial>
+      <visual><geometry><mesh filename="box.obj"/></geometry></visual>
+      <collision><geometry><mesh filename="box.obj"/></geometry></collision></link></robot>""")
+    cell = Workcell(load_robot("fr3"))
+    try:
+        T = cell.place_object(resolve_object(str(tmp_path / "model.urdf")), np.random.default_rng(0))
+        corners = trimesh.creation.box((0.05, 0.04, 0.03)).vertices @ T[:3, :3].T + T[:3, 3]
+        lo, hi = (np.array(v) for v in pb.getAABB(cell.object_body, physicsClientId=cell.client))
+        centre = (corners.min(0) + corners.max(0)) / 2                        # PyBullet pads the AABB
+        assert np.allclose(centre, (lo + hi) / 2, atol=1e-3), (centre, (lo + hi) / 2)
+    finally:
+        cell.close()
+
+
 def test_cli_trial_writes_report_and_resumes(tmp_path):
     out = tmp_path / "run"
     r = graspapp("trial", "--object", "sphere_6cm", "--trials", "2", "--out", out, "--save-observation")

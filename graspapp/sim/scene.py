@@ -17,7 +17,7 @@ import pybullet as pb
 from scipy.spatial.transform import Rotation
 
 from graspapp.errors import GraspAppError
-from graspapp.geometry.se3 import make_pose, pose_from_pos_quat
+from graspapp.geometry.se3 import invert, make_pose, pose_from_pos_quat
 from graspapp.robots import Box, RobotSpec, workcell_boxes
 from graspapp.sim.objects import ObjectSpec, spawn_object
 
@@ -121,11 +121,10 @@ class Workcell:
         return pose_from_pos_quat(*pb.getBasePositionAndOrientation(self.object_body, **self.kw))
 
     def object_pose(self) -> np.ndarray:
-        """T_world_obj of the object's mesh frame (PyBullet reports the centre-of-mass frame)."""
-        T = self.object_com_pose()
-        if self.object_spec is not None and self.object_spec.com is not None:
-            T = T @ make_pose(t=-np.asarray(self.object_spec.com, float))
-        return T
+        """T_world_obj of the object's mesh (link) frame. PyBullet reports the centre-of-mass
+        frame, which sits at ``ObjectSpec.com`` or at a URDF's ``<inertial><origin>``."""
+        info = pb.getDynamicsInfo(self.object_body, -1, **self.kw)
+        return self.object_com_pose() @ invert(pose_from_pos_quat(info[3], info[4]))
 
     def _touches(self, name: str) -> bool:
         return bool(pb.getContactPoints(self.object_body, self.static_bodies[name], **self.kw))
