@@ -15,19 +15,20 @@ Example::
 from __future__ import annotations
 
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
 from graspapp.errors import ConfigError, InputError
 from graspapp.generators import make_generator
 from graspapp.generators.base import REGISTRY as GENERATORS
-from graspapp.geometry.gripper import change_gripper
+from graspapp.geometry.gripper import centred_between_fingers, change_gripper
 from graspapp.geometry.se3 import look_at, rot_z
 from graspapp.motion.collision import CollisionWorld, Mode
 from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.pick_planner import PickPlanner, PlannerConfig, PlanOutcome
-from graspapp.perception import PerceptionConfig, PerceptionResult, observation_to_cloud, support_columns
+from graspapp.perception import (PerceptionConfig, PerceptionResult, mirrored_far_side, observation_to_cloud,
+                                 support_columns)
 from graspapp.ranking import FilterReport, filter_grasps, level_first, make_ranker
 from graspapp.ranking.rankers import REGISTRY as RANKERS, default_threshold
 from graspapp.registry import Registry
@@ -75,6 +76,11 @@ class RankingConfig:
     # with the robot's frame known: fill the space under the observed object down to the
     # support (perception.cloud.support_columns) for the gripper-volume checks and planning
     fill_hidden: bool = True
+    # after scoring, move each grasp that holds a thin part (2 cm or less across: a mug's wall
+    # or handle) along its closing axis to centre the part (the seen points and their
+    # mirrored far side), where the open gripper stays clear
+    # (geometry.gripper.centred_between_fingers)
+    centre: bool = True
     options: dict = field(default_factory=dict)  # per ranker, like generator.options
 
     def __post_init__(self):
@@ -211,8 +217,12 @@ class Pipeline:
         t = time.perf_counter()
         world = self.to_world(generated, perc.T_world_cam)
         rc, wc = self.cfg.ranking, self.robot.workcell
-        hidden = support_columns(perc.cloud_world.points, wc.support_top) if robot_frame and rc.fill_hidden else None
-        scored = self.ranker.score(perc.cloud_world, world, hidden=hidden)
+        seen = perc.cloud_world
+        hidden = support_columns(seen.points, wc.support_top) if robot_frame and rc.fill_hidden else None
+        scored = self.ranker.score(seen, world, hidden=hidden)
+        if rc.centre and seen.viewpoint is not None:   # after scoring: the ranker chooses among the grasps as given
+            scored = replace(scored, poses=centred_between_fingers(
+                scored.poses, np.r_[seen.points, mirrored_far_side(seen.points, seen.viewpoint)], self.gripper)[0])
         limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up,
                        support=wc.support_bounds, backoff=self.cfg.planner.max_backoff)
                   if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))

@@ -3,7 +3,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from graspapp.errors import InputError
-from graspapp.geometry.gripper import (CLEAR, MOVED, STUCK, change_gripper, clear_of_points, contact_patches,
+from graspapp.geometry.gripper import (CLEAR, MOVED, STUCK, centred_between_fingers, change_gripper, clear_of_points,
+                                       contact_patches,
                                        from_convention, grasp_centres, gripper_regions, pad_overlap, pads_overlap,
                                        points_in_grasp_frames)
 from graspapp.geometry.se3 import check_pose, invert, is_rigid, look_at, make_pose, pose_from_pos_quat, pose_to_pos_quat
@@ -107,6 +108,31 @@ def test_clear_of_points_moves_a_grasp_off_the_cloud_by_the_smallest_offset():
     assert state.tolist() == [STUCK] and np.allclose(same[0], base)
     assert clear_of_points(base[None], np.zeros((0, 3)), g, 0.003)[1].tolist() == [STUCK]   # nothing to close on
     assert clear_of_points(np.zeros((0, 4, 4)), pts, g, 0.003)[1].shape == (0,)
+
+
+def test_centred_between_fingers_moves_a_thin_wall_to_the_middle_where_the_fingers_stay_clear():
+    """A 4 mm wall 2.5 cm off the middle of the open fingers: the grasp moves along its
+    closing axis only, until the wall is centred. Where a second wall 1.5 cm beyond the +x
+    finger would then be in that finger, it stays; so does one with nothing between its
+    fingers, and one holding 3 cm of the object (its far side a guess in a single view)."""
+    g = load_gripper("franka_hand")
+    ys, zs = np.meshgrid(np.linspace(-0.005, 0.005, 5), np.linspace(g.pad_z[0], g.finger_tip_z - 0.002, 9),
+                         indexing="ij")
+    wall = lambda x: np.c_[np.full(ys.size, x), ys.ravel(), zs.ravel()]
+    thin = np.r_[wall(0.023), wall(0.027)]                           # in the grasp's frame, centre x = 2.5 cm
+    R = Rotation.from_euler("xyz", [0.3, -0.2, 1.0]).as_matrix()
+    base = make_pose(R, [0.1, 0.2, 0.3])
+    world = lambda local: local @ R.T + base[:3, 3]
+    poses, moved = centred_between_fingers(base[None], world(thin), g)
+    assert moved.tolist() == [True] and np.allclose(poses[0, :3, :3], R)
+    assert np.allclose((invert(base) @ poses[0])[:3, 3], [0.025, 0, 0], atol=1e-9)
+    _, closing = gripper_regions(points_in_grasp_frames(poses, world(thin)), g, g.max_width)
+    assert closing.all()                                             # the whole wall still between the fingers
+    blocked = np.r_[thin, wall(g.max_width / 2 + g.finger_thickness + 0.015)]   # clear now, in the finger once moved
+    same, moved = centred_between_fingers(base[None], world(blocked), g)
+    assert moved.tolist() == [False] and np.allclose(same[0], base)
+    assert centred_between_fingers(base[None], np.zeros((0, 3)), g)[1].tolist() == [False]
+    assert centred_between_fingers(base[None], world(np.r_[wall(-0.005), wall(0.025)]), g)[1].tolist() == [False]
 
 
 def test_pads_overlap_needs_both_fingers_on_the_object():

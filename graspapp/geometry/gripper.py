@@ -240,3 +240,34 @@ def clear_of_points(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec,
         i, j = divmod(int(best[k]), nb)
         out[k] = out[k] @ make_pose(t=[xs[i], 0.0, -bs[j]])
     return out, state
+
+
+def centred_between_fingers(poses: np.ndarray, points: np.ndarray, gripper: GripperSpec, max_span: float = 0.02,
+                            margin: float = 0.002, max_shift: float = 0.03,
+                            min_shift: float = 0.001) -> tuple[np.ndarray, np.ndarray]:
+    """Each of the (G, 4, 4) grasps whose open fingers hold a thin part of the (N, 3)
+    ``points`` (same frame) between them, at most ``max_span`` m along the closing axis,
+    moved along that axis to centre the part, where the open gripper, swept along the
+    approach, stays ``margin`` clear of every point; otherwise (or for a shift under
+    ``min_shift`` or over ``max_shift``) it stays. A parallel gripper's fingers close
+    together, so the first to meet an off-centre part pushes it: a mug's wall or handle, far
+    from both fingers, is tipped or rolled away before the second arrives. A single view sees
+    a thin part's thickness whole; a wider object's far side is a guess, and centring on the
+    guess moves the grasp by its error. -> (poses, moved (G,) bool)."""
+    poses, points = np.asarray(poses, float), np.asarray(points, float).reshape(-1, 3)
+    if not len(poses) or not len(points):
+        return poses.copy(), np.zeros(len(poses), bool)
+    local = points_in_grasp_frames(poses, points)
+    _, closing = gripper_regions(local, gripper, gripper.max_width)
+    xmin = np.where(closing, local[..., 0], np.inf).min(1)
+    xmax = np.where(closing, local[..., 0], -np.inf).max(1)
+    thin = closing.any(1) & (xmax - xmin <= max_span)
+    shift = np.where(thin, (xmin + xmax) / 2, 0.0)
+    moved = thin & (np.abs(shift) >= min_shift) & (np.abs(shift) <= max_shift)
+    if moved.any():
+        shifted = local[moved] - np.c_[shift[moved], np.zeros((moved.sum(), 2))][:, None, :]
+        body, _ = gripper_regions(shifted, gripper, gripper.max_width, margin=margin, swept=True)
+        moved[np.flatnonzero(moved)[body.any(1)]] = False
+    out = poses.copy()
+    out[moved, :3, 3] += out[moved, :3, 0] * shift[moved, None]     # along each grasp's own x
+    return out, moved
