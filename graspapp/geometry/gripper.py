@@ -147,13 +147,19 @@ def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, m
     return ok
 
 
+def closing_extent(local: np.ndarray, closing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(G,) lowest and highest x (closing axis) of the points between the fingers; inf and
+    -inf for a grasp with none."""
+    x = local[..., 0]
+    return np.where(closing, x, np.inf).min(1), np.where(closing, x, -np.inf).max(1)
+
+
 def contact_patches(local: np.ndarray, closing: np.ndarray, band: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
     """Masks (G, N) of the closing-region points within ``band`` of the object's extremes
     along the closing axis: where the -x and the +x finger will touch it."""
     x = local[..., 0]
-    xmin = np.where(closing, x, np.inf).min(1, keepdims=True)
-    xmax = np.where(closing, x, -np.inf).max(1, keepdims=True)
-    return closing & (x < xmin + band), closing & (x > xmax - band)
+    xmin, xmax = closing_extent(local, closing)
+    return closing & (x < xmin[:, None] + band), closing & (x > xmax[:, None] - band)
 
 
 def pad_overlap(local: np.ndarray, contact: np.ndarray, gripper: GripperSpec) -> np.ndarray:
@@ -259,13 +265,13 @@ def centred_between_fingers(poses: np.ndarray, points: np.ndarray, gripper: Grip
         return poses.copy(), np.zeros(len(poses), bool)
     local = points_in_grasp_frames(poses, points)
     _, closing = gripper_regions(local, gripper, gripper.max_width)
-    xmin = np.where(closing, local[..., 0], np.inf).min(1)
-    xmax = np.where(closing, local[..., 0], -np.inf).max(1)
+    xmin, xmax = closing_extent(local, closing)
     thin = closing.any(1) & (xmax - xmin <= max_span)
     shift = np.where(thin, (xmin + xmax) / 2, 0.0)
     moved = thin & (np.abs(shift) >= min_shift) & (np.abs(shift) <= max_shift)
     if moved.any():
-        shifted = local[moved] - np.c_[shift[moved], np.zeros((moved.sum(), 2))][:, None, :]
+        shifted = local[moved].copy()
+        shifted[..., 0] -= shift[moved, None]
         body, _ = gripper_regions(shifted, gripper, gripper.max_width, margin=margin, swept=True)
         moved[np.flatnonzero(moved)[body.any(1)]] = False
     out = poses.copy()

@@ -25,7 +25,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from graspapp.errors import InputError
-from graspapp.geometry.gripper import (contact_in_cone, contact_patches, grasp_centres, gripper_regions,
+from graspapp.geometry.gripper import (closing_extent, contact_in_cone, contact_patches, grasp_centres, gripper_regions,
                                        pads_covered, pads_overlap, points_in_grasp_frames)
 from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
@@ -93,8 +93,7 @@ class AnalyticRanker(GraspRanker):
             face_max = np.where(near_max, np.clip(nx, 0, 1), 0).sum(1) / n_near_max
             antipodal = np.maximum(face_min, face_max) * 0.6 + np.minimum(face_min, face_max) * 0.4
             fill = np.clip(closing.sum(1) / self.fill_points, 0, 1)
-            xmin = np.where(closing_every, every[..., 0], np.inf).min(1)
-            xmax = np.where(closing_every, every[..., 0], -np.inf).max(1)
+            xmin, xmax = closing_extent(every, closing_every)
             mid = (np.where(np.isfinite(xmin), xmin, 0) + np.where(np.isfinite(xmax), xmax, 0)) / 2
             centred = 1 - np.clip(np.abs(mid) / (g.max_width / 2), 0, 1)
             # Near the centroid (a proxy for the centre of mass): less torque on the pads.

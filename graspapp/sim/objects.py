@@ -197,13 +197,19 @@ def spawn_object(client: int, spec: ObjectSpec, T_world_obj: np.ndarray) -> int:
     return body
 
 
+def com_link_pose(client: int, body: int) -> np.ndarray:
+    """T_com_link: the body's base link (mesh) frame in its centre-of-mass frame, which
+    PyBullet reports poses in (``ObjectSpec.com`` or a URDF's ``<inertial><origin>``)."""
+    info = pb.getDynamicsInfo(body, -1, physicsClientId=client)
+    return invert(pose_from_pos_quat(info[3], info[4]))
+
+
 def visual_shapes(client: int, body: int) -> tuple:
     """The body's base visual shapes as (PyBullet geometry type, dimensions (3,), mesh file,
     T_com_shape (4, 4)): what a viewer needs to draw it at its centre-of-mass pose.
     Dimensions: box extents; sphere (radius, ...); cylinder and capsule (length, radius, 0);
     mesh scale."""
-    info = pb.getDynamicsInfo(body, -1, physicsClientId=client)
-    T_com_link = invert(pose_from_pos_quat(info[3], info[4]))
+    T_com_link = com_link_pose(client, body)
     return tuple((int(d[2]), tuple(float(v) for v in d[3][:3]), d[4].decode(),
                   T_com_link @ pose_from_pos_quat(d[5], d[6]))
                  for d in pb.getVisualShapeData(body, physicsClientId=client) if d[1] == -1)

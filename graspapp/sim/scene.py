@@ -17,9 +17,9 @@ import pybullet as pb
 from scipy.spatial.transform import Rotation
 
 from graspapp.errors import GraspAppError
-from graspapp.geometry.se3 import invert, make_pose, pose_from_pos_quat
+from graspapp.geometry.se3 import make_pose, pose_from_pos_quat
 from graspapp.robots import Box, RobotSpec, workcell_boxes
-from graspapp.sim.objects import ObjectSpec, spawn_object
+from graspapp.sim.objects import ObjectSpec, com_link_pose, spawn_object
 
 SIM_DT = 1.0 / 240.0
 TRACE_STEPS = 4   # sim steps between two samples of the executed trace (60 Hz)
@@ -121,10 +121,8 @@ class Workcell:
         return pose_from_pos_quat(*pb.getBasePositionAndOrientation(self.object_body, **self.kw))
 
     def object_pose(self) -> np.ndarray:
-        """T_world_obj of the object's mesh (link) frame. PyBullet reports the centre-of-mass
-        frame, which sits at ``ObjectSpec.com`` or at a URDF's ``<inertial><origin>``."""
-        info = pb.getDynamicsInfo(self.object_body, -1, **self.kw)
-        return self.object_com_pose() @ invert(pose_from_pos_quat(info[3], info[4]))
+        """T_world_obj of the object's mesh (link) frame (PyBullet reports the centre-of-mass frame)."""
+        return self.object_com_pose() @ com_link_pose(self.client, self.object_body)
 
     def _touches(self, name: str) -> bool:
         return bool(pb.getContactPoints(self.object_body, self.static_bodies[name], **self.kw))
