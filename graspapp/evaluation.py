@@ -346,19 +346,6 @@ def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, pr
             "guidance": gens[TASKS[0]].guidance, "per_object": rows}
 
 
-def dataset_object(h5: Path):
-    """The ObjectSpec of a dataset object for the simulated cell: its convex parts (or a
-    V-HACD of its mesh) for physics, its mass, friction and centre of mass."""
-    from graspapp.sim.objects import ObjectSpec, convex_decomposition, convex_parts_path
-
-    rec = read_acronym(h5)
-    parts = convex_parts_path(rec.mesh_path)
-    return rec, ObjectSpec(h5.stem, "dataset", "mesh", path=parts if parts.exists() else convex_decomposition(rec.mesh_path),
-                           visual_path=rec.mesh_path, scale=rec.scale, mass=float(rec.mass),
-                           friction=float(rec.friction), source=str(h5),
-                           com=tuple(float(c) for c in rec.load_mesh().center_mass * rec.scale))
-
-
 def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, poses: int = 3, grasps: int = 40,
                     seed: int = 0, split: str = "test", progress=None) -> dict:
     """Do grasps the floating-gripper test labels positive hold when the arm executes them?
@@ -377,6 +364,7 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
     from graspapp.hardware.safety import SafetyLimits
     from graspapp.pipeline import Pipeline, PipelineConfig
     from graspapp.robots import load_gripper
+    from graspapp.sim.objects import acronym_object
     from graspapp.sim.scene import Workcell
     from graspapp.training.datasets import split_files
     from graspapp.types import GraspSet
@@ -387,7 +375,7 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
     pipe = Pipeline(from_dict(PipelineConfig, {"robot": robot, "generator": {"name": "antipodal"}}))
     rows = []
     for i, h5 in enumerate(files):
-        rec, spec = dataset_object(h5)
+        rec, spec = read_acronym(h5), acronym_object(h5)
         positives = rec.transforms[rec.success]
         src = load_gripper(rec.gripper_type if rec.gripper_type != "panda" else "franka_hand")
         row = {"object": h5.stem, "attempts": []}
@@ -406,7 +394,7 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
                 world = change_gripper(world, src, pipe.gripper) if src.name != pipe.gripper.name else world
                 gs = GraspSet(world, np.full(len(world), pipe.gripper.max_width), np.ones(len(world)), "world",
                               pipe.gripper.name)
-                surface = rec.load_mesh().sample(800, seed=int(rng.integers(2**31))) * rec.scale
+                surface = rec.load_mesh().sample(800, seed=int(rng.integers(2**31)))
                 surface = surface @ T_world_obj[:3, :3].T + T_world_obj[:3, 3]
                 hw = PyBulletHardware(cell, SafetyLimits.for_robot(pipe.robot, pipe.kin, boxes=cell.boxes))
                 with hw:

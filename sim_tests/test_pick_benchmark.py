@@ -14,10 +14,14 @@ baseline (antipodal + analytic, alone), with 95 % Wilson intervals, side by side
                                                         # GraspLDM without the fallback
     GRASPAPP_BENCH_POSES=30 python -m pytest sim_tests -s -k antipodal
                                                         # 30 poses per object (the first 10 or 20 resume)
+    GRASPAPP_BENCH_OBJECTS=DATA/grasps GRASPAPP_BENCH_OUT=out/sim_benchmark_data python -m pytest sim_tests -s
+                                                        # other objects (what graspapp trial --object takes,
+                                                        # space-separated: here a dataset's .h5 objects)
 
 Each (setup, robot) writes ``out/sim_benchmark/<setup>/<robot>/{trials.jsonl,summary.json}``
-and resumes from it; ``test_compare`` prints the table of every setup found there. The
-bar: each setup picks a clear majority.
+and resumes from it; ``test_compare`` prints the table of every setup found there
+(``GRASPAPP_BENCH_OUT`` moves both: give each object set its own). The bar: each setup
+picks a clear majority.
 """
 
 import json
@@ -36,7 +40,8 @@ from graspapp.pipeline import Pipeline, PipelineConfig
 from graspapp.sim.objects import list_objects
 
 SHARED_OBJECTS = Path(__file__).resolve().parents[2] / "shared" / "objects"
-OUT = Path(__file__).resolve().parents[1] / "out" / "sim_benchmark"
+OUT = Path(os.environ.get("GRASPAPP_BENCH_OUT", Path(__file__).resolve().parents[1] / "out" / "sim_benchmark"))
+OBJECTS = shlex.split(os.environ.get("GRASPAPP_BENCH_OBJECTS", ""))
 POSES = int(os.environ.get("GRASPAPP_BENCH_POSES", "10"))
 EXTERNAL = os.environ.get("GRASPAPP_BENCH_EXTERNAL")
 WEIGHTS = os.environ.get("GRASPAPP_BENCH_WEIGHTS")
@@ -44,6 +49,8 @@ VARIANT = shlex.split(os.environ.get("GRASPAPP_BENCH_VARIANT", ""))
 
 
 def benchmark_objects() -> list[str]:
+    if OBJECTS:
+        return OBJECTS
     ycb = sorted(str(p) for p in SHARED_OBJECTS.iterdir() if (p / "model.urdf").exists()) \
         if SHARED_OBJECTS.is_dir() else []
     return list_objects() + ycb
@@ -68,7 +75,7 @@ if VARIANT:  # NAME KEY=VALUE ...: the default pipeline with those overrides
 @pytest.mark.parametrize("robot", ["fr3", "ur10e"])
 def test_pick_benchmark(robot, setup):
     objects = expand_objects(benchmark_objects())
-    assert len(objects) >= 16
+    assert OBJECTS or len(objects) >= 16
     cfg = from_dict(PipelineConfig, {"robot": robot, **SETUPS[setup]})
     pipe = Pipeline(cfg)
     log = RunLog(OUT / setup / robot, result_config(cfg), config_toml(cfg))

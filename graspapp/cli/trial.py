@@ -17,7 +17,7 @@ from graspapp.cli.view import add_view_args, hold, open_viewer
 from graspapp.config import to_dict
 from graspapp.errors import InputError
 from graspapp.execution.runlog import RunLog
-from graspapp.sim.objects import MESH_SUFFIXES, ObjectSpec, list_objects, resolve_object
+from graspapp.sim.objects import OBJECT_SUFFIXES, ObjectSpec, list_objects, resolve_object
 from graspapp.types import SceneRecord
 
 DEFAULT_OBJECTS = ["cylinder_can"]
@@ -29,7 +29,8 @@ def add_parser(sub) -> None:
     p.add_argument("--robot", help="fr3 or ur10e (default: config, fr3)")
     p.add_argument("--object", dest="objects", action="append", metavar="NAME_OR_PATH",
                    help="built-in object name, @builtin (all 16), mesh (OBJ/STL/PLY), URDF, a folder with "
-                        f"model.urdf, or a folder of such objects; repeatable (default: {', '.join(DEFAULT_OBJECTS)})")
+                        "model.urdf, an ACRONYM-format grasp file (.h5: its mesh, scale, mass and friction), "
+                        f"or a folder of such objects (a dataset's grasps/); repeatable (default: {', '.join(DEFAULT_OBJECTS)})")
     p.add_argument("--generator", help="grasp generator backend, alone: no fallback (default: config, graspldm "
                    "with the antipodal fallback)")
     p.add_argument("--ranker", help="grasp ranker (default: config, analytic)")
@@ -55,9 +56,9 @@ def expand_objects(items: list[str]) -> list[ObjectSpec]:
         path = Path(item)
         if path.is_dir() and not (path / "model.urdf").exists():
             children = sorted(c for c in path.iterdir() if (c.is_dir() and (c / "model.urdf").exists())
-                              or c.suffix.lower() in MESH_SUFFIXES + (".urdf",))
+                              or c.suffix.lower() in OBJECT_SUFFIXES)
             if not children:
-                raise InputError(f"folder '{path}' holds no objects (meshes, URDFs or folders with model.urdf)")
+                raise InputError(f"folder '{path}' holds no objects (meshes, URDFs, .h5 grasp files or folders with model.urdf)")
             specs += [resolve_object(str(c)) for c in children]
         else:
             specs.append(resolve_object(item))

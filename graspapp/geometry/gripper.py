@@ -267,7 +267,8 @@ def centred_between_fingers(poses: np.ndarray, points: np.ndarray, gripper: Grip
     _, closing = gripper_regions(local, gripper, gripper.max_width)
     xmin, xmax = closing_extent(local, closing)
     thin = closing.any(1) & (xmax - xmin <= max_span)
-    shift = np.where(thin, (xmin + xmax) / 2, 0.0)
+    shift = np.zeros(len(poses))
+    shift[thin] = (xmin[thin] + xmax[thin]) / 2      # grasps with nothing between: +-inf extents
     moved = thin & (np.abs(shift) >= min_shift) & (np.abs(shift) <= max_shift)
     if moved.any():
         shifted = local[moved].copy()
