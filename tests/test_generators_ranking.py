@@ -158,6 +158,27 @@ def test_analytic_ranker_friction_cone(cloud):
     assert (cone.score(turned, g).scores == 0).mean() > 0.8
 
 
+def test_analytic_ranker_takes_a_thin_walls_hidden_back_face_as_the_far_contact():
+    """A wall seen from one side (a bowl's rim): both contacts show its one seen face, and
+    the far finger meets the hidden back face, parallel to it. Held where the seen span is
+    thin (11 mm), not where it is 3 cm or more (a thick object's far side is a guess) or without
+    the rule (``thin_back_face=0``)."""
+    rng = np.random.default_rng(0)
+    n = np.array([-0.75, 0.0, np.sqrt(1 - 0.75**2)])          # faces the -x finger, 41 deg off square
+    u = np.array([n[2], 0.0, -n[0]])                           # down the face
+    scores = {}
+    for half in (0.008, 0.03):
+        pts = rng.uniform(-half, half, (400, 1)) * u + rng.uniform(-0.02, 0.02, (400, 1)) * [0.0, 1.0, 0.0]
+        pc = PointCloud(pts, "world", np.tile(n, (400, 1)))
+        pose = np.eye(4)
+        pose[:3, 3] = [0.0, 0.0, -GRIPPER.grasp_depth]
+        g = GraspSet(pose[None], np.full(1, 0.04), np.ones(1), "world")
+        scores[half] = [float(make_ranker("analytic", gripper=GRIPPER, **kw).score(pc, g).scores[0])
+                        for kw in ({}, {"thin_back_face": 0.0})]
+    assert scores[0.008][0] > 0.3 and scores[0.008][1] == 0.0, scores
+    assert scores[0.03] == [0.0, 0.0], scores
+
+
 def test_analytic_ranker_min_spare(cloud):
     """Grasps that fit the box keep their scores; asking for more spare opening than the
     gripper's whole stroke leaves none."""

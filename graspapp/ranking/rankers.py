@@ -6,7 +6,9 @@ rankers that check the gripper's volume. Chosen by name like generators.
 - ``analytic``: geometry of the cloud between the finger pads: the fingers and palm (and
   the volume they sweep on the approach) must be clear of points, seen or ``hidden``, the
   object must span both halves of the pads, each contact's surface must face its finger
-  within the pads' friction cone or be seen edge-on (``friction_cone``, on by default),
+  within the pads' friction cone or be seen edge-on (``friction_cone``, on by default; on
+  a part at most ``thin_back_face`` m thick seen from one side, a far contact that shows
+  the seen face from behind is taken as the hidden back face, parallel to it),
   each finger's pad must overlap its contact over ``pad_overlap`` of the pad's length, the
   open fingers must clear the object (seen or hidden) by ``min_spare`` in all (a grasp at
   the full stroke jams the object between the fingers or lands a finger on its unseen
@@ -61,8 +63,10 @@ class AnalyticRanker(GraspRanker):
     default_threshold = 0.3
 
     def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005,
-                 friction_cone: bool = True, pad_overlap: float = 0.4, min_spare: float = 0.006):
+                 friction_cone: bool = True, pad_overlap: float = 0.4, min_spare: float = 0.006,
+                 thin_back_face: float = 0.02):
         self.gripper, self.fill_points, self.contact_band = gripper, fill_points, contact_band
+        self.thin_back_face = thin_back_face  # m: seen span under which a far contact facing away is the back face (0: off)
         self.friction_cone, self.pad_overlap = friction_cone, pad_overlap
         self.min_spare = min_spare  # m: the antipodal generator's own rule (2 mm each side, 2 mm under the stroke)
 
@@ -91,6 +95,19 @@ class AnalyticRanker(GraspRanker):
             # Surface facing the finger: its normal inside the friction cone about -x / +x.
             face_min = np.where(near_min, np.clip(-nx, 0, 1), 0).sum(1) / n_near_min
             face_max = np.where(near_max, np.clip(nx, 0, 1), 0).sum(1) / n_near_max
+            facing_min = -np.where(near_min, nx, 0).sum(1) / n_near_min     # each contact's mean normal
+            facing_max = np.where(near_max, nx, 0).sum(1) / n_near_max
+            if self.thin_back_face:
+                # A thin part seen from one side (a bowl's or a mug's wall, a rim, a blade):
+                # both contacts show its one seen face, and the far finger meets its hidden
+                # back face, parallel to the seen one. Take that as the far contact.
+                cos = np.cos(np.arctan(g.pad_friction))
+                lo, hi = closing_extent(local, closing)
+                thin = hi - lo <= self.thin_back_face
+                back_max = thin & (facing_min >= cos) & (facing_max <= -cos)
+                back_min = thin & (facing_max >= cos) & (facing_min <= -cos)
+                facing_max, face_max = np.where(back_max, -facing_max, facing_max), np.where(back_max, face_min, face_max)
+                facing_min, face_min = np.where(back_min, -facing_min, facing_min), np.where(back_min, face_max, face_min)
             antipodal = np.maximum(face_min, face_max) * 0.6 + np.minimum(face_min, face_max) * 0.4
             fill = np.clip(closing.sum(1) / self.fill_points, 0, 1)
             xmin, xmax = closing_extent(every, closing_every)
@@ -100,8 +117,7 @@ class AnalyticRanker(GraspRanker):
             near = 1 - np.clip(np.linalg.norm(tcp[chunk] - centroid, axis=1) / radius, 0, 1)
             usable = (body.sum(1) == 0) & pads_covered(local, closing, g)
             if self.friction_cone:  # each contact's mean normal, as the antipodal generator tests its own
-                usable &= contact_in_cone(-np.where(near_min, nx, 0).sum(1) / n_near_min, g.pad_friction)
-                usable &= contact_in_cone(np.where(near_max, nx, 0).sum(1) / n_near_max, g.pad_friction)
+                usable &= contact_in_cone(facing_min, g.pad_friction) & contact_in_cone(facing_max, g.pad_friction)
             usable &= pads_overlap(every, closing_every, g, self.pad_overlap, self.contact_band)
             usable &= g.max_width - (xmax - xmin) >= self.min_spare
             scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
