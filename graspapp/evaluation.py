@@ -38,7 +38,7 @@ import trimesh
 from scipy.optimize import linear_sum_assignment
 from scipy.spatial.transform import Rotation
 
-from graspapp.data.acronym import read_acronym
+from graspapp.data.acronym import acronym_object, read_acronym
 from graspapp.errors import GraspAppError, InputError
 from graspapp.types import PointCloud
 
@@ -364,7 +364,6 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
     from graspapp.hardware.safety import SafetyLimits
     from graspapp.pipeline import Pipeline, PipelineConfig
     from graspapp.robots import load_gripper
-    from graspapp.sim.objects import acronym_object
     from graspapp.sim.scene import Workcell
     from graspapp.training.datasets import split_files
     from graspapp.types import GraspSet

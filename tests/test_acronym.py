@@ -90,14 +90,15 @@ def test_validate_takes_grasp_test_settings(tmp_path):
 def test_a_grasp_file_is_a_trial_object_at_its_scale_mass_and_friction(tmp_path):
     import pybullet as pb
 
-    from graspapp.sim.objects import resolve_object, spawn_object
+    from graspapp.cli.trial import trial_object
+    from graspapp.sim.objects import spawn_object
 
     (tmp_path / "meshes").mkdir()
     trimesh.creation.box((4.0, 6.0, 10.0)).export(tmp_path / "meshes" / "box.obj")    # centimetres
     rec = AcronymRecord(np.tile(np.eye(4), (2, 1, 1)), {"object_in_gripper": np.array([1, 0])}, "meshes/box.obj",
                         0.01, 0.3, 0.7)
     write_acronym(tmp_path / "grasps" / "box.h5", rec)
-    spec = resolve_object(str(tmp_path / "grasps" / "box.h5"))
+    spec = trial_object(str(tmp_path / "grasps" / "box.h5"))
     assert (spec.scale, spec.mass, spec.friction) == (0.01, 0.3, 0.7) and np.allclose(spec.com, 0, atol=1e-6)
     client = pb.connect(pb.DIRECT)
     try:
@@ -109,4 +110,4 @@ def test_a_grasp_file_is_a_trial_object_at_its_scale_mass_and_friction(tmp_path)
         pb.disconnect(client)
     (tmp_path / "meshes" / "box.obj").unlink()
     with pytest.raises(InputError, match="does not exist; keep the file's folder layout"):
-        resolve_object(str(tmp_path / "grasps" / "box.h5"))
+        trial_object(str(tmp_path / "grasps" / "box.h5"))

@@ -15,6 +15,7 @@ from pathlib import Path
 from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline_config
 from graspapp.cli.view import add_view_args, hold, open_viewer
 from graspapp.config import to_dict
+from graspapp.data.acronym import acronym_object
 from graspapp.errors import InputError
 from graspapp.execution.runlog import RunLog
 from graspapp.sim.objects import OBJECT_SUFFIXES, ObjectSpec, list_objects, resolve_object
@@ -46,6 +47,11 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def trial_object(item: str) -> ObjectSpec:
+    """``resolve_object``'s objects, or the object of an ACRONYM-format grasp file (.h5)."""
+    return acronym_object(Path(item).expanduser()) if item.lower().endswith(".h5") else resolve_object(item)
+
+
 def expand_objects(items: list[str]) -> list[ObjectSpec]:
     """Names, files, folders of objects, or ``@builtin`` (the 16 built-in objects)."""
     specs = []
@@ -56,12 +62,12 @@ def expand_objects(items: list[str]) -> list[ObjectSpec]:
         path = Path(item)
         if path.is_dir() and not (path / "model.urdf").exists():
             children = sorted(c for c in path.iterdir() if (c.is_dir() and (c / "model.urdf").exists())
-                              or c.suffix.lower() in OBJECT_SUFFIXES)
+                              or c.suffix.lower() in OBJECT_SUFFIXES + (".h5",))
             if not children:
                 raise InputError(f"folder '{path}' holds no objects (meshes, URDFs, .h5 grasp files or folders with model.urdf)")
-            specs += [resolve_object(str(c)) for c in children]
+            specs += [trial_object(str(c)) for c in children]
         else:
-            specs.append(resolve_object(item))
+            specs.append(trial_object(item))
     names = [s.name for s in specs]
     dupes = {n for n in names if names.count(n) > 1}
     if dupes:

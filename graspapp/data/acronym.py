@@ -18,12 +18,16 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import h5py
 import numpy as np
 
 from graspapp.errors import InputError
 from graspapp.geometry.se3 import is_rigid
+
+if TYPE_CHECKING:
+    from graspapp.sim.objects import ObjectSpec
 
 QUALITY_KEYS = ("object_in_gripper", "object_motion_during_closing_angular", "object_motion_during_closing_linear",
                 "object_motion_during_shaking_angular", "object_motion_during_shaking_linear")
@@ -151,3 +155,27 @@ def write_acronym(path: str | Path, rec: AcronymRecord) -> None:
                 value = value.astype(object).astype(h5py.string_dtype())
             h[name] = value
     tmp.replace(path)
+
+
+def acronym_object(h5: Path) -> ObjectSpec:
+    """The object of an ACRONYM-format grasp file (a real ACRONYM file or a ``graspapp data``
+    dataset's): its mesh at ``object/scale``, its mass and friction. Physics on the convex
+    parts the data engine labelled it with (``<mesh>.parts.obj``, centre of mass of the parts
+    at uniform density, as the floating-gripper test) where they exist, else on a V-HACD of
+    the mesh (centre of mass of the mesh: ACRONYM's own ``object/com`` is not in the mesh
+    frame, ``GraspObject.from_record``)."""
+    from graspapp.sim.objects import (ObjectSpec, convex_decomposition, convex_parts_path, parts_center_of_mass,  # noqa: F811
+                                      read_convex_parts)
+
+    rec = read_acronym(h5)
+    if not rec.mesh_path.exists():
+        raise InputError(f"the mesh of '{h5}' ({rec.mesh_path}) does not exist; keep the file's folder layout "
+                         "(object/file is relative to the folder above grasps/)")
+    parts = convex_parts_path(rec.mesh_path)
+    if parts.exists():
+        com = parts_center_of_mass(read_convex_parts(parts)) * rec.scale
+    else:
+        com = rec.load_mesh().center_mass
+    return ObjectSpec(Path(h5).stem, "dataset", "mesh", path=parts if parts.exists() else convex_decomposition(rec.mesh_path),
+                      visual_path=rec.mesh_path, scale=rec.scale, mass=float(rec.mass), friction=float(rec.friction),
+                      source=str(h5), com=tuple(float(c) for c in com))

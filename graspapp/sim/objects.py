@@ -29,7 +29,7 @@ from graspapp.geometry.se3 import invert, pose_from_pos_quat, pose_to_pos_quat
 from graspapp.robots import CACHE_DIR, private_tmp
 
 MESH_SUFFIXES = (".obj", ".stl", ".ply")
-OBJECT_SUFFIXES = MESH_SUFFIXES + (".urdf", ".h5")   # what resolve_object reads besides folders
+OBJECT_SUFFIXES = MESH_SUFFIXES + (".urdf",)   # what resolve_object reads besides folders
 DEFAULT_DENSITY = 400.0  # kg/m^3: household objects are mostly hollow or light
 DEFAULT_FRICTION = 1.0
 
@@ -98,8 +98,8 @@ def list_objects() -> list[str]:
 
 
 def resolve_object(name_or_path: str) -> ObjectSpec:
-    """A built-in name, a URDF, a folder with model.urdf, a mesh file (OBJ/STL/PLY) or an
-    ACRONYM-format grasp file (.h5)."""
+    """A built-in name, a URDF, a folder with model.urdf or a mesh file (OBJ/STL/PLY). An
+    ACRONYM-format grasp file's object: ``data.acronym.acronym_object``."""
     if name_or_path in BUILTIN:
         return BUILTIN[name_or_path]
     path = Path(name_or_path).expanduser()
@@ -116,33 +116,8 @@ def resolve_object(name_or_path: str) -> ObjectSpec:
         return ObjectSpec(path.stem, "user", "urdf", path=path, source=str(path))
     if suffix in MESH_SUFFIXES:
         return mesh_object(path)
-    if suffix == ".h5":
-        return acronym_object(path)
-    raise InputError(f"'{path}' is not a mesh, URDF or grasp file (expected {', '.join(OBJECT_SUFFIXES)} "
+    raise InputError(f"'{path}' is not a mesh or URDF (expected {', '.join(OBJECT_SUFFIXES)} "
                      "or a folder)")
-
-
-def acronym_object(h5: Path) -> ObjectSpec:
-    """The object of an ACRONYM-format grasp file (a real ACRONYM file or a ``graspapp data``
-    dataset's): its mesh at ``object/scale``, its mass and friction. Physics on the convex
-    parts the data engine labelled it with (``<mesh>.parts.obj``, centre of mass of the parts
-    at uniform density, as the floating-gripper test) where they exist, else on a V-HACD of
-    the mesh (centre of mass of the mesh: ACRONYM's own ``object/com`` is not in the mesh
-    frame, ``GraspObject.from_record``)."""
-    from graspapp.data.acronym import read_acronym
-
-    rec = read_acronym(h5)
-    if not rec.mesh_path.exists():
-        raise InputError(f"the mesh of '{h5}' ({rec.mesh_path}) does not exist; keep the file's folder layout "
-                         "(object/file is relative to the folder above grasps/)")
-    parts = convex_parts_path(rec.mesh_path)
-    if parts.exists():
-        com = parts_center_of_mass(read_convex_parts(parts)) * rec.scale
-    else:
-        com = rec.load_mesh().center_mass
-    return ObjectSpec(Path(h5).stem, "dataset", "mesh", path=parts if parts.exists() else convex_decomposition(rec.mesh_path),
-                      visual_path=rec.mesh_path, scale=rec.scale, mass=float(rec.mass), friction=float(rec.friction),
-                      source=str(h5), com=tuple(float(c) for c in com))
 
 
 def mesh_object(path: Path, scale: float = 1.0, density: float = DEFAULT_DENSITY,
