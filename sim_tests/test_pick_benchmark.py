@@ -20,6 +20,7 @@ baseline (antipodal + analytic, alone), with 95 % Wilson intervals, side by side
 
 Each (setup, robot) writes ``out/sim_benchmark/<setup>/<robot>/{trials.jsonl,summary.json}``
 and resumes from it; ``test_compare`` prints the table of every setup found there
+and each setup paired against the default on the same scenes (won, lost, exact McNemar p)
 (``GRASPAPP_BENCH_OUT`` moves both: give each object set its own). The bar: each setup
 picks a clear majority.
 """
@@ -30,6 +31,7 @@ import shlex
 from pathlib import Path
 
 import pytest
+from scipy.stats import binomtest
 
 from graspapp.cli.common import config_toml
 from graspapp.cli.trial import expand_objects, result_config
@@ -112,3 +114,22 @@ def test_compare():
         cells = [f"{s['per_object'][o]['successes']}/{s['per_object'][o]['trials']}" if o in s["per_object"] else "-"
                  for s in found.values()]
         print(f"| {Path(o).name} | " + " | ".join(cells) + " |")
+    print("\nPaired against the default on the same scenes (object, seed): exact McNemar")
+    print("| setup | robot | scenes | won | lost | p |\n| --- | --- | --- | --- | --- | --- |")
+    for (setup, robot) in found:
+        base = OUT / "graspldm_analytic" / robot / "trials.jsonl"
+        if setup == "graspldm_analytic" or not base.exists():
+            continue
+        won, lost, n = paired(OUT / setup / robot / "trials.jsonl", base)
+        p = binomtest(won, won + lost).pvalue if won + lost else 1.0
+        print(f"| {setup} | {robot} | {n} | {won} | {lost} | {p:.2g} |")
+
+
+def paired(a: Path, b: Path) -> tuple[int, int, int]:
+    """Scenes (object, seed) picked by run ``a`` and not ``b`` (won), the reverse (lost), and
+    the number of scenes both ran."""
+    runs = [{(r["object"], r["seed"]): r["success"] for r in map(json.loads, p.read_text().splitlines())}
+            for p in (a, b)]
+    both = runs[0].keys() & runs[1].keys()
+    return (sum(runs[0][k] and not runs[1][k] for k in both), sum(runs[1][k] and not runs[0][k] for k in both),
+            len(both))
