@@ -1,6 +1,7 @@
-"""Objects for simulated trials: a built-in set (procedural shapes and pybullet_data meshes),
-any user mesh (OBJ, STL, PLY) or URDF (or a folder with ``model.urdf``), and the object of
-an ACRONYM-format grasp file (``.h5``: its mesh at its scale, mass and friction).
+"""Objects for simulated trials: a built-in set (procedural shapes and pybullet_data meshes)
+and any user mesh (OBJ, STL, PLY) or URDF (or a folder with ``model.urdf``). The object of
+an ACRONYM-format grasp file (``.h5``: its mesh at its scale, mass and friction) is built
+from these parts by ``data.acronym.acronym_object``.
 
 User meshes are checked (finite, metres, non-degenerate), and convex-decomposed with
 PyBullet's V-HACD in a subprocess (it can segfault) into a cache, so concave objects keep
