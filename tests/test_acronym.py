@@ -111,3 +111,5 @@ def test_a_grasp_file_is_a_trial_object_at_its_scale_mass_and_friction(tmp_path)
     (tmp_path / "meshes" / "box.obj").unlink()
     with pytest.raises(InputError, match="does not exist; keep the file's folder layout"):
         trial_object(str(tmp_path / "grasps" / "box.h5"))
+    with pytest.raises(InputError, match="object file '.*other.h5' does not exist"):
+        trial_object(str(tmp_path / "grasps" / "other.h5"))

@@ -49,7 +49,12 @@ def add_parser(sub) -> None:
 
 def trial_object(item: str) -> ObjectSpec:
     """``resolve_object``'s objects, or the object of an ACRONYM-format grasp file (.h5)."""
-    return acronym_object(Path(item).expanduser()) if item.lower().endswith(".h5") else resolve_object(item)
+    if not item.lower().endswith(".h5"):
+        return resolve_object(item)
+    path = Path(item).expanduser()
+    if not path.is_file():
+        raise InputError(f"object file '{item}' does not exist")
+    return acronym_object(path)
 
 
 def expand_objects(items: list[str]) -> list[ObjectSpec]:
