@@ -79,6 +79,28 @@ def test_a_grasp_into_the_support_is_backed_off(pipe):
     pipe.world.clear_object()
 
 
+def test_a_bar_lying_flat_is_grasped_by_the_ends_of_long_pads():
+    """The UR10e gripper's pads are 30 mm long: on a bar 18 mm high lying on the support,
+    backed off until the fingertips clear it, the object covers only the pads' last 12 mm.
+    That is enough (``backoff_overlap``, 10 mm; the Franka hand's 18 mm pads need half
+    their length); on a bar 12 mm high (6 mm) it is not."""
+    ur = Pipeline(PipelineConfig(robot="ur10e", generator=PipelineConfig().generator.__class__(name="antipodal")))
+    ur.add_workcell_boxes(workcell_boxes(ur.robot.workcell))
+    top, g = ur.robot.workcell.support_size[2], ur.gripper
+    for height, kept in ((0.018, True), (0.012, False)):
+        grid = np.stack(np.meshgrid(np.linspace(-0.009, 0.009, 10), np.linspace(-0.04, 0.04, 30),
+                                    np.linspace(0.0, height, 10)), -1).reshape(-1, 3)
+        pts = grid + np.r_[ur.robot.workcell.support_xy, top]
+        ur.world.set_object(pts, top)
+        # from above, closing across the bar, the fingertips 4 mm into the support
+        T = make_pose(np.diag([1.0, -1.0, -1.0]), np.r_[ur.robot.workcell.support_xy, top - 0.004 + g.finger_tip_z])
+        backed = ur.planner._feasible_grasp_pose(T, pts)
+        assert (backed is not None) == kept, height
+        if kept:
+            assert top + 0.005 < backed[2, 3] - g.finger_tip_z < top + height - ur.planner.cfg.backoff_overlap
+        ur.world.clear_object()
+
+
 def test_the_nearer_flip_is_used_and_a_bad_grasp_is_skipped(pipe):
     centre, pts = cube(pipe)
     good = top_grasp(pipe, centre, yaw=np.pi / 2)

@@ -46,6 +46,11 @@ class GripperSpec:
     pad_friction: float
     max_force: float = 70.0   # N: the most a grasp command may ask for (the hand's continuous rating)
 
+    @property
+    def pad_length(self) -> float:
+        """m along z over which a pad can touch the object: to where the pad or the finger ends."""
+        return min(self.pad_z[1], self.finger_tip_z) - self.pad_z[0]
+
 
 CONVENTIONS = ("acronym", "contact_graspnet", "franka_hand_link", "tcp")
 
@@ -129,22 +134,16 @@ def contact_in_cone(facing: np.ndarray, pad_friction: float, edge_on: float = 0.
     return (facing >= np.cos(np.arctan(pad_friction))) | (np.abs(facing) < edge_on)
 
 
-def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5,
-                 along: bool = False) -> np.ndarray:
-    """(G,) whether the object fills the finger pads: closing-region points at pad height in
-    both halves of the pad across it (y), and with ``along`` also in both halves along it
-    (z), for points in grasp frames (G, N, 3) and their closing-region mask (G, N). A grasp
-    on an object's very end, corner or rim touches only a sliver of the pads and slips.
-    ``along`` needs the object's sides to be visible, so it suits checking a grasp that was
-    moved (backed off), not a fresh one on a single view."""
+def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5) -> np.ndarray:
+    """(G,) whether the object fills the finger pads across: closing-region points at pad
+    height in both halves of the pad across it (y), for points in grasp frames (G, N, 3) and
+    their closing-region mask (G, N). A grasp on an object's very end or corner touches only
+    a sliver of the pads and slips."""
     y, z = local[..., 1], local[..., 2]
     lo, hi = gripper.pad_z
     on_pad = closing & (z > lo) & (z < hi)
-    q, mid = gripper.finger_width / 4, (lo + hi) / 2
-    ok = (on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)
-    if along:
-        ok &= (on_pad & (z < mid)).any(1) & (on_pad & (z > mid)).any(1)
-    return ok
+    q = gripper.finger_width / 4
+    return (on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)
 
 
 def closing_extent(local: np.ndarray, closing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -169,7 +168,7 @@ def pad_overlap(local: np.ndarray, contact: np.ndarray, gripper: GripperSpec) ->
     whose pad meets only the object's top edge with its very tip (a closing axis tilted
     up on that side, or a grasp backed off from the support) pushes the object aside
     instead of squeezing it."""
-    lo, hi = gripper.pad_z[0], min(gripper.pad_z[1], gripper.finger_tip_z)
+    lo, hi = gripper.pad_z[0], gripper.pad_z[0] + gripper.pad_length
     shallowest = np.where(contact, local[..., 2], np.inf).min(1)
     return np.clip(hi - np.maximum(shallowest, lo), 0.0, hi - lo)
 
@@ -178,7 +177,7 @@ def pads_overlap(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, f
                  band: float = 0.005) -> np.ndarray:
     """(G,) whether the object covers at least ``fraction`` of each finger's pad length
     (``pad_overlap`` of both contact patches)."""
-    need = fraction * (min(gripper.pad_z[1], gripper.finger_tip_z) - gripper.pad_z[0])
+    need = fraction * gripper.pad_length
     near_min, near_max = contact_patches(local, closing, band)
     return (pad_overlap(local, near_min, gripper) >= need) & (pad_overlap(local, near_max, gripper) >= need)
 

@@ -38,6 +38,8 @@ class PlannerConfig:
     dt: float = 0.004               # s, trajectory sample time
     max_joint_step: float = 0.15    # rad between consecutive straight-line waypoints
     max_backoff: float = 0.02       # m a grasp may be made shallower to clear the workcell
+    backoff_overlap: float = 0.01   # m of each finger pad the object must still cover once backed off
+                                    # (or half the pad, if that is shorter)
     speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
                                     # of the limits (graspapp pick: 0.1 on a real arm)
 
@@ -143,8 +145,12 @@ class PickPlanner:
     def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
         """The grasp, backed off along its approach axis by up to ``max_backoff`` if the
         gripper would otherwise touch the workcell (fingertips into the support) and the
-        object still fills the finger pads there (``pads_covered``) and covers enough of
-        each (``pads_overlap``), or None."""
+        object still fills the finger pads across there (``pads_covered``) and covers
+        ``backoff_overlap`` of each pad's length, or half the pad if that is shorter
+        (``pads_overlap``), or None. A length, not a fraction of the pad: an object lying
+        flat fills only the fingertips' end of a long pad (the UR10e gripper's 30 mm) once
+        the fingertips clear the support; a short pad (the Franka hand's 18 mm) still needs
+        half its length."""
         cfg = self.cfg
         g = self.robot.gripper
         for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
@@ -152,7 +158,8 @@ class PickPlanner:
             if back > 0:
                 local = points_in_grasp_frames(T[None], object_points)
                 _, closing = gripper_regions(local, g, g.max_width)
-                if not (pads_covered(local, closing, g, along=True) & pads_overlap(local, closing, g))[0]:
+                if not (pads_covered(local, closing, g)
+                        & pads_overlap(local, closing, g, min(cfg.backoff_overlap / g.pad_length, 0.5)))[0]:
                     return None
             T_pre = T @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
             if self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre):
