@@ -82,8 +82,8 @@ def test_a_grasp_into_the_support_is_backed_off(pipe):
 def test_a_bar_lying_flat_is_grasped_by_the_ends_of_long_pads():
     """The UR10e gripper's pads are 30 mm long: on a bar 18 mm high lying on the support,
     backed off until the fingertips clear it, the object covers only the pads' last 12 mm.
-    That is enough (``backoff_overlap``, 10 mm; the Franka hand's 18 mm pads need half
-    their length); on a bar 12 mm high (6 mm) it is not."""
+    That is enough (``backoff_overlap``, 10 mm, less than half of those pads); on a bar 12 mm
+    high (6 mm) it is not."""
     ur = Pipeline(PipelineConfig(robot="ur10e", generator=PipelineConfig().generator.__class__(name="antipodal")))
     ur.add_workcell_boxes(workcell_boxes(ur.robot.workcell))
     top, g = ur.robot.workcell.support_size[2], ur.gripper

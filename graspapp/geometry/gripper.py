@@ -134,16 +134,24 @@ def contact_in_cone(facing: np.ndarray, pad_friction: float, edge_on: float = 0.
     return (facing >= np.cos(np.arctan(pad_friction))) | (np.abs(facing) < edge_on)
 
 
-def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5) -> np.ndarray:
-    """(G,) whether the object fills the finger pads across: closing-region points at pad
-    height in both halves of the pad across it (y), for points in grasp frames (G, N, 3) and
-    their closing-region mask (G, N). A grasp on an object's very end or corner touches only
-    a sliver of the pads and slips."""
+def pads_covered(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, min_points: int = 5,
+                 reach: float = 0.0) -> np.ndarray:
+    """(G,) whether the object fills the finger pads: closing-region points at pad height in
+    both halves of the pad across it (y), and with ``reach`` also along it (z), on both
+    sides of the pad's middle or of the point ``reach`` m short of its end, whichever is
+    nearer the end, for points in grasp frames (G, N, 3) and their closing-region mask
+    (G, N). A grasp on an object's very end, corner or rim touches only a sliver of the pads
+    and slips. ``reach`` needs the object's sides to be visible, so it suits checking a grasp
+    that was moved (backed off), not a fresh one on a single view."""
     y, z = local[..., 1], local[..., 2]
     lo, hi = gripper.pad_z
     on_pad = closing & (z > lo) & (z < hi)
     q = gripper.finger_width / 4
-    return (on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)
+    ok = (on_pad.sum(1) >= min_points) & (on_pad & (y > q)).any(1) & (on_pad & (y < -q)).any(1)
+    if reach:
+        split = max((lo + hi) / 2, hi - reach)
+        ok &= (on_pad & (z < split)).any(1) & (on_pad & (z > split)).any(1)
+    return ok
 
 
 def closing_extent(local: np.ndarray, closing: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -173,7 +181,10 @@ def pad_overlap(local: np.ndarray, contact: np.ndarray, gripper: GripperSpec) ->
     return np.clip(hi - np.maximum(shallowest, lo), 0.0, hi - lo)
 
 
-def pads_overlap(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, fraction: float = 0.4,
+PAD_OVERLAP = 0.4   # share of each pad's length a grasp's contact must cover (``pads_overlap``)
+
+
+def pads_overlap(local: np.ndarray, closing: np.ndarray, gripper: GripperSpec, fraction: float = PAD_OVERLAP,
                  band: float = 0.005) -> np.ndarray:
     """(G,) whether the object covers at least ``fraction`` of each finger's pad length
     (``pad_overlap`` of both contact patches)."""

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from graspapp.geometry.gripper import gripper_regions, pads_covered, pads_overlap, points_in_grasp_frames
+from graspapp.geometry.gripper import PAD_OVERLAP, gripper_regions, pads_covered, pads_overlap, points_in_grasp_frames
 from graspapp.geometry.se3 import make_pose, rot_z
 from graspapp.motion.collision import CollisionWorld, Mode
 from graspapp.motion.kinematics import Kinematics
@@ -38,8 +38,7 @@ class PlannerConfig:
     dt: float = 0.004               # s, trajectory sample time
     max_joint_step: float = 0.15    # rad between consecutive straight-line waypoints
     max_backoff: float = 0.02       # m a grasp may be made shallower to clear the workcell
-    backoff_overlap: float = 0.01   # m of each finger pad the object must still cover once backed off
-                                    # (or half the pad, if that is shorter)
+    backoff_overlap: float = 0.01   # m: the most of each finger pad a grasp backed off must still cover
     speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
                                     # of the limits (graspapp pick: 0.1 on a real arm)
 
@@ -145,12 +144,11 @@ class PickPlanner:
     def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
         """The grasp, backed off along its approach axis by up to ``max_backoff`` if the
         gripper would otherwise touch the workcell (fingertips into the support) and the
-        object still fills the finger pads across there (``pads_covered``) and covers
-        ``backoff_overlap`` of each pad's length, or half the pad if that is shorter
-        (``pads_overlap``), or None. A length, not a fraction of the pad: an object lying
-        flat fills only the fingertips' end of a long pad (the UR10e gripper's 30 mm) once
-        the fingertips clear the support; a short pad (the Franka hand's 18 mm) still needs
-        half its length."""
+        object still fills the finger pads there: across (``pads_covered``), from each pad's
+        end over half the pad and 40 % of it (``pads_overlap``), or over ``backoff_overlap``
+        where that is less; else None. The cap is for long pads (the UR10e gripper's 30 mm):
+        an object lying flat no longer fills half of one once the fingertips clear the
+        support (the Franka hand's 18 mm pads are under it)."""
         cfg = self.cfg
         g = self.robot.gripper
         for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
@@ -158,8 +156,9 @@ class PickPlanner:
             if back > 0:
                 local = points_in_grasp_frames(T[None], object_points)
                 _, closing = gripper_regions(local, g, g.max_width)
-                if not (pads_covered(local, closing, g)
-                        & pads_overlap(local, closing, g, min(cfg.backoff_overlap / g.pad_length, 0.5)))[0]:
+                overlap = min(PAD_OVERLAP, cfg.backoff_overlap / g.pad_length)
+                if not (pads_covered(local, closing, g, reach=cfg.backoff_overlap)
+                        & pads_overlap(local, closing, g, overlap))[0]:
                     return None
             T_pre = T @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
             if self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre):

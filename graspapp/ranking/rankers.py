@@ -27,8 +27,8 @@ from abc import ABC, abstractmethod
 import numpy as np
 
 from graspapp.errors import InputError
-from graspapp.geometry.gripper import (closing_extent, contact_in_cone, contact_patches, grasp_centres, gripper_regions,
-                                       pads_covered, pads_overlap, points_in_grasp_frames)
+from graspapp.geometry.gripper import (PAD_OVERLAP, closing_extent, contact_in_cone, contact_patches, grasp_centres,
+                                       gripper_regions, pads_covered, pads_overlap, points_in_grasp_frames)
 from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, PointCloud
@@ -63,7 +63,7 @@ class AnalyticRanker(GraspRanker):
     default_threshold = 0.3
 
     def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005,
-                 friction_cone: bool = True, pad_overlap: float = 0.4, min_spare: float = 0.006,
+                 friction_cone: bool = True, pad_overlap: float = PAD_OVERLAP, min_spare: float = 0.006,
                  thin_back_face: float = 0.02):
         self.gripper, self.fill_points, self.contact_band = gripper, fill_points, contact_band
         self.thin_back_face = thin_back_face  # m: seen span under which a far contact facing away is the back face (0: off)
