@@ -176,7 +176,8 @@ def pad_overlap(local: np.ndarray, contact: np.ndarray, gripper: GripperSpec) ->
     whose pad meets only the object's top edge with its very tip (a closing axis tilted
     up on that side, or a grasp backed off from the support) pushes the object aside
     instead of squeezing it."""
-    lo, hi = gripper.pad_z[0], min(gripper.pad_z[1], gripper.finger_tip_z)
+    lo = gripper.pad_z[0]
+    hi = lo + gripper.pad_length
     shallowest = np.where(contact, local[..., 2], np.inf).min(1)
     return np.clip(hi - np.maximum(shallowest, lo), 0.0, hi - lo)
 

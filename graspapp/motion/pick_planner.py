@@ -151,12 +151,12 @@ class PickPlanner:
         support (the Franka hand's 18 mm pads are under it)."""
         cfg = self.cfg
         g = self.robot.gripper
+        overlap = min(PAD_OVERLAP, cfg.backoff_overlap / g.pad_length)
         for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
             T = T_grasp @ make_pose(t=[0.0, 0.0, -back])
             if back > 0:
                 local = points_in_grasp_frames(T[None], object_points)
                 _, closing = gripper_regions(local, g, g.max_width)
-                overlap = min(PAD_OVERLAP, cfg.backoff_overlap / g.pad_length)
                 if not (pads_covered(local, closing, g, reach=cfg.backoff_overlap)
                         & pads_overlap(local, closing, g, overlap))[0]:
                     return None
