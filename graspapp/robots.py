@@ -81,6 +81,9 @@ class KeepOutSpec:
     size: tuple[float, float, float]
 
 
+BIN_WALL = 0.01  # m: the bin's wall and floor thickness
+
+
 @dataclass(frozen=True)
 class WorkcellSpec:
     support_xy: tuple[float, float]
@@ -103,6 +106,14 @@ class WorkcellSpec:
     def support_center(self) -> np.ndarray:
         """The centre of the support's top face (m, robot base frame)."""
         return np.array([*self.support_xy, self.support_top])
+
+    @property
+    def bin_inside(self) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """The space inside the bin's walls: its (2,) lower and upper xy corners, the floor's
+        top z and the walls' top z (m, robot base frame)."""
+        bl, bw, bh = self.bin_size
+        half = np.array([bl, bw]) / 2 - BIN_WALL
+        return np.asarray(self.bin_xy) - half, np.asarray(self.bin_xy) + half, BIN_WALL, float(bh)
 
     @property
     def place_position(self) -> np.ndarray:
@@ -130,7 +141,7 @@ def workcell_boxes(workcell: WorkcellSpec) -> list[Box]:
     ss = workcell.support_size
     bx, by = workcell.bin_xy
     bl, bw, bh = workcell.bin_size
-    t = 0.01
+    t = BIN_WALL
     return [
         Box("table", at(0.45, 0.0, -0.02), (2.2, 2.2, 0.04)),
         Box("support", at(sx, sy, ss[2] / 2), tuple(ss)),

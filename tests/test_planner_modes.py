@@ -132,3 +132,24 @@ def test_a_lift_retimed_from_a_joint_pushed_past_its_limit_starts_at_the_limit(p
     pushed[4] += 1e-4
     out = pipe.planner.retime_from(pushed, traj)
     assert np.all(out.positions <= kin.upper + 1e-9) and np.abs(out.positions[0] - pushed).max() <= 1e-4 + 1e-12
+
+
+def test_a_long_bar_is_turned_and_lowered_into_the_bin(pipe):
+    """A 22 cm bar lying across the FR3's 26 x 20 cm bin (inside) fits only along its length:
+    the planned transfer ends with the bar, as grasped, turned to fit inside the walls and
+    lowered to ``place_clearance`` above the floor (the gripper pointing down over the bin's
+    centre, as before, left it overhanging a wall or dropped it from above the walls)."""
+    top, cfg = pipe.robot.workcell.support_size[2], pipe.planner.cfg
+    grid = np.stack(np.meshgrid(np.linspace(-0.015, 0.015, 6), np.linspace(-0.11, 0.11, 40),
+                                np.linspace(0.0, 0.03, 6)), -1).reshape(-1, 3)
+    pts = grid + np.r_[pipe.robot.workcell.support_xy, top]
+    centre = np.r_[pipe.robot.workcell.support_xy, top + 0.015]
+    grasp = GraspSet(top_grasp(pipe, centre)[None], np.array([0.03]), np.ones(1), "world", pipe.gripper.name)
+    plan = pipe.planner.plan(pipe.robot.home, grasp, pts, pipe.robot.workcell.place_position, top, seed=0).plan
+    assert plan is not None
+    T_end = pipe.kin.fk(plan.transfer.positions[-1], pipe.robot.tool_frame)
+    placed = (T_end @ np.linalg.inv(plan.T_world_grasp) @ np.c_[pts, np.ones(len(pts))].T).T[:, :3]
+    lo, hi, floor, _ = pipe.robot.workcell.bin_inside
+    assert np.all(placed[:, :2] >= lo + cfg.place_margin - 1e-3) and np.all(placed[:, :2] <= hi - cfg.place_margin + 1e-3)
+    assert abs(placed[:, 2].min() - (floor + cfg.place_clearance)) < 2e-3
+    assert np.ptp(placed[:, 0]) > 0.2                      # along the bin's 28 cm side

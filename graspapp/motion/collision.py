@@ -43,6 +43,12 @@ class Mode(enum.Enum):
 _OBJECT, _ATTACHED = "object", "attached"
 
 
+def extrude_down(points: np.ndarray, z: float) -> np.ndarray:
+    """The points (N, 3) and their copies dropped to height ``z`` (2N, 3): a cloud seen from
+    above with its unseen underside down to the support it rests on."""
+    return np.vstack([points, np.c_[points[:, :2], np.full(len(points), z)]])
+
+
 def convex_from_points(points: np.ndarray):
     """coal convex hull of (N, 3) points (N >= 4, not coplanar)."""
     try:
@@ -118,9 +124,7 @@ class CollisionWorld:
         """The observed object as the convex hull of its cloud (N, 3), extruded down to the
         support top ``support_z`` to cover the unseen underside."""
         pts = np.asarray(points_world, dtype=float)
-        if support_z is not None:
-            pts = np.vstack([pts, np.c_[pts[:, :2], np.full(len(pts), support_z)]])
-        self._add(_OBJECT, convex_from_points(pts), np.eye(4))
+        self._add(_OBJECT, convex_from_points(pts if support_z is None else extrude_down(pts, support_z)), np.eye(4))
 
     def attach_object(self, points_world: np.ndarray, T_world_tool: np.ndarray) -> None:
         """Attach the object (its world points at grasp time) to the gripper for CARRY."""

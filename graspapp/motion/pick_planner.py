@@ -1,8 +1,16 @@
-"""Plan a complete pick: pre-grasp, straight approach, lift, transfer above the bin.
+"""Plan a complete pick: pre-grasp, straight approach, lift, transfer into the bin.
 
 Grasps are tried in ranked order; the first with a complete valid plan wins (the paper's
 rule). Every grasp is tried in both of its symmetric forms (rotated pi about the approach
 axis), and the one nearer the current wrist configuration is preferred.
+
+The place keeps the object as it was grasped, turned only about the vertical: of 24 turns,
+those whose footprint (the observed cloud extruded down to the support, as carried in the
+hand) keeps ``place_margin`` from the bin's walls come first, the others by how much less.
+The footprint is centred on the bin and lowered straight down, from ``place_clearance``
+above the walls to ``place_clearance`` above the floor where it fits inside them (it stays
+above the walls where it does not). Only when no turn can be reached does the gripper point
+down with its grasp centre at ``place_position``, as before.
 
 Example::
 
@@ -18,8 +26,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from graspapp.geometry.gripper import PAD_OVERLAP, gripper_regions, pads_covered, pads_overlap, points_in_grasp_frames
-from graspapp.geometry.se3 import make_pose, rot_z
-from graspapp.motion.collision import CollisionWorld, Mode
+from graspapp.geometry.se3 import invert, make_pose, rot_z
+from graspapp.motion.collision import CollisionWorld, Mode, extrude_down
 from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.planning import plan_rrt_connect, segment_valid
 from graspapp.motion.timing import time_parameterize
@@ -38,6 +46,8 @@ class PlannerConfig:
     dt: float = 0.004               # s, trajectory sample time
     max_joint_step: float = 0.15    # rad between consecutive straight-line waypoints
     max_backoff: float = 0.02       # m a grasp may be made shallower to clear the workcell
+    place_clearance: float = 0.03   # m between the carried object and the bin's walls' top / its floor
+    place_margin: float = 0.015     # m from the bin's walls: the turns of the footprint that keep it go first
     backoff_overlap: float = 0.01   # m: the most of each finger pad a grasp backed off must still cover
     speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
                                     # of the limits (graspapp pick: 0.1 on a real arm)
@@ -125,10 +135,53 @@ class PickPlanner:
         q_now = np.clip(q_now, self.kin.lower, self.kin.upper)
         return self.time(np.vstack([q_now, path[1:], traj.positions[-1:]]))
 
-    def move(self, q_start, q_goal, mode: Mode, seed: int) -> JointTrajectory | None:
-        path = plan_rrt_connect(q_start, q_goal, self.valid(mode), self.kin.sample_lower, self.kin.sample_upper,
+    def path(self, q_start, q_goal, mode: Mode, seed: int) -> np.ndarray | None:
+        return plan_rrt_connect(q_start, q_goal, self.valid(mode), self.kin.sample_lower, self.kin.sample_upper,
                                 seed=seed, timeout=self.cfg.rrt_timeout)
+
+    def move(self, q_start, q_goal, mode: Mode, seed: int) -> JointTrajectory | None:
+        path = self.path(q_start, q_goal, mode, seed)
         return None if path is None else self.time(path)
+
+    def place_poses(self, T_grasp: np.ndarray, carried: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(T_above, T_release) tool poses (world) that put the ``carried`` points (N, 3,
+        world, at grasp time) into the bin, the grasp's orientation turned about the vertical
+        (24 turns), the footprint centred: best first, those that keep ``place_margin`` from
+        the walls, then by how much less. T_above holds the object ``place_clearance`` above
+        the walls, T_release above the floor where the footprint fits inside them (else
+        T_above)."""
+        cfg = self.cfg
+        lo, hi, floor, wall = self.robot.workcell.bin_inside
+        local = (carried - T_grasp[:3, 3]) @ T_grasp[:3, :3]       # tool frame
+        options = []
+        for yaw in np.linspace(0, 2 * np.pi, 24, endpoint=False):
+            R = rot_z(yaw) @ T_grasp[:3, :3]
+            p = local @ R.T                                            # about the tool, world axes
+            pmin, pmax = p.min(0), p.max(0)
+            spare = (hi - lo) - (pmax[:2] - pmin[:2])
+            xy = (lo + hi) / 2 - (pmin[:2] + pmax[:2]) / 2
+            above = make_pose(R, [*xy, wall + cfg.place_clearance - pmin[2]])
+            release = make_pose(R, [*xy, (floor if spare.min() >= 0 else wall) + cfg.place_clearance - pmin[2]])
+            options.append((float(np.maximum(2 * cfg.place_margin - spare, 0).max()), yaw, above, release))
+        return [(a, r) for _, _, a, r in sorted(options, key=lambda o: o[:2])]
+
+    def transfer(self, q_lift: np.ndarray, T_grasp: np.ndarray, carried: np.ndarray, place_position: np.ndarray,
+                 rng, seed: int) -> JointTrajectory | None:
+        """From the lift's end into the bin (the attached object set): a collision-free path
+        to a place pose of ``place_poses`` and straight down to its release, else to the
+        gripper pointing down at ``place_position``."""
+        for T_above, T_release in self.place_poses(T_grasp, carried):
+            q_above = self.ik(T_above, q_lift, Mode.CARRY, rng, restarts=2)
+            if q_above is None:
+                continue
+            down = self.cartesian_line(q_above, T_above, T_release, Mode.CARRY, rng)
+            path = None if down is None else self.path(q_lift, q_above, Mode.CARRY, seed)
+            if path is not None:
+                return self.time(np.vstack([path, down[1:]]))
+        q_place = self.place_configuration(place_position, q_lift, rng)
+        if q_place is None or not self.world.is_valid(q_place, Mode.CARRY):
+            return None
+        return self.move(q_lift, q_place, Mode.CARRY, seed)
 
     def place_configuration(self, place_position: np.ndarray, seed_q: np.ndarray, rng) -> np.ndarray | None:
         """Gripper pointing down with its grasp centre at ``place_position``, any yaw."""
@@ -176,11 +229,12 @@ class PickPlanner:
         out = PlanOutcome(plan=None)
         self.world.detach_object()
         self.world.set_object(object_points, support_z)
+        carried = extrude_down(np.asarray(object_points, float), support_z)
         for i in range(min(len(grasps), cfg.max_grasps)):
             if time.perf_counter() - t0 > cfg.time_budget:
                 break
             out.tried += 1
-            reason, plan = self._try(i, grasps, q_start, object_points, place_position, rng, seed)
+            reason, plan = self._try(i, grasps, q_start, object_points, carried, place_position, rng, seed)
             if plan is not None:
                 out.plan = plan
                 break
@@ -189,7 +243,7 @@ class PickPlanner:
         out.seconds = time.perf_counter() - t0
         return out
 
-    def _try(self, i, grasps, q_start, object_points, place_position, rng, seed):
+    def _try(self, i, grasps, q_start, object_points, carried, place_position, rng, seed):
         cfg = self.cfg
         candidates = []
         gripper_free = False
@@ -220,10 +274,7 @@ class PickPlanner:
                 lift = self.cartesian_line(q_grasp, T_grasp, T_lift, Mode.CARRY, rng)
                 if lift is None:
                     continue
-                q_place = self.place_configuration(place_position, lift[-1], rng)
-                if q_place is None or not self.world.is_valid(q_place, Mode.CARRY):
-                    continue
-                transfer = self.move(lift[-1], q_place, Mode.CARRY, seed + i)
+                transfer = self.transfer(lift[-1], T_grasp, carried, place_position, rng, seed + i)
             finally:
                 self.world.detach_object()
             if transfer is None:
