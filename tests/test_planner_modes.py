@@ -153,3 +153,5 @@ def test_a_long_bar_is_turned_and_lowered_into_the_bin(pipe):
     assert np.all(placed[:, :2] >= lo + cfg.place_margin - 1e-3) and np.all(placed[:, :2] <= hi - cfg.place_margin + 1e-3)
     assert abs(placed[:, 2].min() - (floor + cfg.place_clearance)) < 2e-3
     assert np.ptp(placed[:, 0]) > 0.2                      # along the bin's 28 cm side
+    # 30 cm long, it fits at no turn: dropped as before, the gripper pointing down over the bin
+    assert pipe.planner.place_poses(plan.T_world_grasp, centre + (pts - centre) * [1, 30 / 22, 1]) == []

@@ -4,13 +4,15 @@ Grasps are tried in ranked order; the first with a complete valid plan wins (the
 rule). Every grasp is tried in both of its symmetric forms (rotated pi about the approach
 axis), and the one nearer the current wrist configuration is preferred.
 
-The place keeps the object as it was grasped, turned only about the vertical: of 24 turns,
-those whose footprint (the observed cloud extruded down to the support, as carried in the
-hand) keeps ``place_margin`` from the bin's walls come first, the others by how much less.
-The footprint is centred on the bin and lowered straight down, from ``place_clearance``
-above the walls to ``place_clearance`` above the floor where it fits inside them (it stays
-above the walls where it does not). Only when no turn can be reached does the gripper point
-down with its grasp centre at ``place_position``, as before.
+The place keeps the object as it was grasped, turned only about the vertical (24 turns).
+Of the turns whose footprint (the observed cloud extruded down to the support, as carried
+in the hand) fits inside the bin's walls, the ones that keep ``place_margin`` from them come
+first, the others by how much less. The footprint is centred on the bin and lowered
+straight down, from ``place_clearance``
+above the walls to ``place_clearance`` above the floor. An object that fits inside the walls
+at no turn, or whose turns cannot be reached, is dropped as before: the gripper pointing
+down with its grasp centre at ``place_position`` (released above the walls, a long object
+falls in tilted; lying on them, it stays there).
 
 Example::
 
@@ -146,10 +148,10 @@ class PickPlanner:
     def place_poses(self, T_grasp: np.ndarray, carried: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """(T_above, T_release) tool poses (world) that put the ``carried`` points (N, 3,
         world, at grasp time) into the bin, the grasp's orientation turned about the vertical
-        (24 turns), the footprint centred: best first, those that keep ``place_margin`` from
-        the walls, then by how much less. T_above holds the object ``place_clearance`` above
-        the walls, T_release above the floor where the footprint fits inside them (else
-        T_above)."""
+        (24 turns), the footprint centred, of the turns whose footprint fits inside the
+        walls: best first, those that keep ``place_margin`` from them, then by how much less.
+        T_above holds the object ``place_clearance`` above the walls, T_release above the
+        floor. None fit: an empty list."""
         cfg = self.cfg
         lo, hi, floor, wall = self.robot.workcell.bin_inside
         local = (carried - T_grasp[:3, 3]) @ T_grasp[:3, :3]       # tool frame
@@ -159,9 +161,11 @@ class PickPlanner:
             p = local @ R.T                                            # about the tool, world axes
             pmin, pmax = p.min(0), p.max(0)
             spare = (hi - lo) - (pmax[:2] - pmin[:2])
+            if spare.min() < 0:
+                continue
             xy = (lo + hi) / 2 - (pmin[:2] + pmax[:2]) / 2
             above = make_pose(R, [*xy, wall + cfg.place_clearance - pmin[2]])
-            release = make_pose(R, [*xy, (floor if spare.min() >= 0 else wall) + cfg.place_clearance - pmin[2]])
+            release = make_pose(R, [*xy, floor + cfg.place_clearance - pmin[2]])
             options.append((float(np.maximum(2 * cfg.place_margin - spare, 0).max()), yaw, above, release))
         return [(a, r) for _, _, a, r in sorted(options, key=lambda o: o[:2])]
 
