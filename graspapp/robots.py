@@ -117,7 +117,9 @@ class WorkcellSpec:
 
     @property
     def place_position(self) -> np.ndarray:
-        """Where the gripper's grasp centre releases the object: above the bin centre."""
+        """Where the gripper's grasp centre releases, pointing down, an object that does not
+        fit inside the bin's walls (``PickPlanner.place_poses``): 18 cm above them, over the
+        bin's centre."""
         return np.array([*self.bin_xy, self.bin_size[2] + 0.18])
 
 

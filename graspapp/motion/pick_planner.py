@@ -8,11 +8,10 @@ The place keeps the object as it was grasped, turned only about the vertical (24
 Of the turns whose footprint (the observed cloud extruded down to the support, as carried
 in the hand) fits inside the bin's walls, the ones that keep ``place_margin`` from them come
 first, the others by how much less. The footprint is centred on the bin and lowered
-straight down, from ``place_clearance``
-above the walls to ``place_clearance`` above the floor. An object that fits inside the walls
-at no turn, or whose turns cannot be reached, is dropped as before: the gripper pointing
-down with its grasp centre at ``place_position`` (released above the walls, a long object
-falls in tilted; lying on them, it stays there).
+straight down, from ``place_clearance`` above the walls to ``place_clearance`` above the
+floor. An object that fits at no turn, or whose turns cannot be reached, is dropped as
+before: the gripper pointing down with its grasp centre at ``place_position`` (from there a
+long object falls in tilted; released just above the walls, it lies across them).
 
 Example::
 
@@ -28,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from graspapp.geometry.gripper import PAD_OVERLAP, gripper_regions, pads_covered, pads_overlap, points_in_grasp_frames
-from graspapp.geometry.se3 import invert, make_pose, rot_z
+from graspapp.geometry.se3 import make_pose, rot_z
 from graspapp.motion.collision import CollisionWorld, Mode, extrude_down
 from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.planning import plan_rrt_connect, segment_valid
@@ -147,11 +146,11 @@ class PickPlanner:
 
     def place_poses(self, T_grasp: np.ndarray, carried: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
         """(T_above, T_release) tool poses (world) that put the ``carried`` points (N, 3,
-        world, at grasp time) into the bin, the grasp's orientation turned about the vertical
-        (24 turns), the footprint centred, of the turns whose footprint fits inside the
-        walls: best first, those that keep ``place_margin`` from them, then by how much less.
-        T_above holds the object ``place_clearance`` above the walls, T_release above the
-        floor. None fit: an empty list."""
+        world, at grasp time) into the bin: the grasp's orientation turned about the
+        vertical, at each of the 24 turns where the footprint fits inside the walls, centred
+        on the bin; those that keep ``place_margin`` from the walls first, then by how much
+        less. T_above holds the object ``place_clearance`` above the walls, T_release above
+        the floor. Empty when it fits at no turn."""
         cfg = self.cfg
         lo, hi, floor, wall = self.robot.workcell.bin_inside
         local = (carried - T_grasp[:3, 3]) @ T_grasp[:3, :3]       # tool frame
