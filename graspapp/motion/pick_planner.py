@@ -153,9 +153,9 @@ class PickPlanner:
         the floor. Empty when it fits at no turn."""
         cfg = self.cfg
         lo, hi, floor, wall = self.robot.workcell.bin_inside
-        local = (carried - T_grasp[:3, 3]) @ T_grasp[:3, :3]       # tool frame
+        local = points_in_grasp_frames(T_grasp[None], carried)[0]     # tool frame
         options = []
-        for yaw in np.linspace(0, 2 * np.pi, 24, endpoint=False):
+        for yaw in np.linspace(0, 2 * np.pi, 24, endpoint=False):     # in order: ties keep it (a stable sort)
             R = rot_z(yaw) @ T_grasp[:3, :3]
             p = local @ R.T                                            # about the tool, world axes
             pmin, pmax = p.min(0), p.max(0)
@@ -165,8 +165,8 @@ class PickPlanner:
             xy = (lo + hi) / 2 - (pmin[:2] + pmax[:2]) / 2
             above = make_pose(R, [*xy, wall + cfg.place_clearance - pmin[2]])
             release = make_pose(R, [*xy, floor + cfg.place_clearance - pmin[2]])
-            options.append((float(np.maximum(2 * cfg.place_margin - spare, 0).max()), yaw, above, release))
-        return [(a, r) for _, _, a, r in sorted(options, key=lambda o: o[:2])]
+            options.append((float(np.maximum(2 * cfg.place_margin - spare, 0).max()), above, release))
+        return [(a, r) for _, a, r in sorted(options, key=lambda o: o[0])]
 
     def transfer(self, q_lift: np.ndarray, T_grasp: np.ndarray, carried: np.ndarray, place_position: np.ndarray,
                  rng, seed: int) -> JointTrajectory | None:
@@ -231,8 +231,8 @@ class PickPlanner:
         rng = np.random.default_rng(seed)
         out = PlanOutcome(plan=None)
         self.world.detach_object()
-        self.world.set_object(object_points, support_z)
-        carried = extrude_down(np.asarray(object_points, float), support_z)
+        carried = extrude_down(np.asarray(object_points, float), support_z)   # the object down to the support
+        self.world.set_object(carried)
         for i in range(min(len(grasps), cfg.max_grasps)):
             if time.perf_counter() - t0 > cfg.time_budget:
                 break

@@ -136,9 +136,9 @@ class Workcell:
         """The object's centre of mass is inside the bin's walls, below their top, and the
         object touches nothing but the bin."""
         c = np.array(pb.getBasePositionAndOrientation(self.object_body, **self.kw)[0])
-        bl, bw, bh = self.robot.workcell.bin_size
-        inside = np.abs(c[:2] - np.array(self.robot.workcell.bin_xy)) < np.array([bl, bw]) / 2 - 0.01
-        return bool(np.all(inside) and c[2] < bh and not self._touches("table") and not self._touches("support"))
+        lo, hi, _, wall = self.robot.workcell.bin_inside
+        inside = (lo < c[:2]) & (c[:2] < hi)
+        return bool(np.all(inside) and c[2] < wall and not self._touches("table") and not self._touches("support"))
 
     def close(self) -> None:
         if pb.isConnected(self.client):
