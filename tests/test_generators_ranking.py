@@ -272,22 +272,3 @@ def test_rankers_resolve_in_a_fresh_process_and_errors_pickle():
     assert "classifier" in r.stdout, r.stderr[-500:]
     e = pickle.loads(pickle.dumps(UnknownNameError("ranker", "nope", ["b", "a"])))
     assert str(e) == "unknown ranker 'nope'; valid: a, b" and e.known == ["a", "b"]
-
-
-def test_analytic_ranker_mirror_counts_the_unseen_width():
-    """An 80 mm can seen from one side shows half its width along a closing axis that points
-    away from the camera: the seen span (40 mm) leaves the Franka hand's 80 mm stroke room
-    to spare, the span with the far side mirrored (76 mm: the mirror's centre lies on the
-    silhouette's mean depth) does not."""
-    rng = np.random.default_rng(0)
-    r, a, z = 0.04, rng.uniform(np.pi / 2, 3 * np.pi / 2, 3000), rng.uniform(0.0, 0.08, 3000)
-    normals = np.c_[np.cos(a), np.sin(a), np.zeros_like(a)]
-    pc = PointCloud(np.c_[r * normals[:, :2], z], "world", normals, viewpoint=np.array([-0.6, 0.0, 0.04]))
-    pose = np.eye(4)
-    pose[:3, :3] = np.c_[[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]]   # closing along x, approach down
-    pose[:3, 3] = [0.0, 0.0, 0.05 + GRIPPER.grasp_depth]
-    g = GraspSet(pose[None], np.full(1, 0.08), np.ones(1), "world")
-    score = lambda **kw: float(make_ranker("analytic", gripper=GRIPPER, **kw).score(pc, g).scores[0])
-    assert score() > 0.3
-    assert score(mirror=True) == 0.0
-    assert score(mirror=True, min_spare=0.0) > 0.3

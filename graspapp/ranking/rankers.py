@@ -12,10 +12,7 @@ rankers that check the gripper's volume. Chosen by name like generators.
   each finger's pad must overlap its contact over ``pad_overlap`` of the pad's length, the
   open fingers must clear the object (seen or hidden) by ``min_spare`` in all (a grasp at
   the full stroke jams the object between the fingers or lands a finger on its unseen
-  side; with ``mirror`` and a cloud that has a viewpoint, the object's width there counts
-  its far side too, the seen points mirrored through the centre the view allows
-  (``perception.mirrored_far_side``): a single view sees less than the width along a
-  closing axis that points away from the camera); surfaces facing the fingers (antipodal) and grasps near the cloud's centroid
+  side); surfaces facing the fingers (antipodal) and grasps near the cloud's centroid
   (less torque on lift) score higher. Needs normals.
 - ``generator``: keep the generator's own scores (for backends that score themselves).
 
@@ -32,7 +29,6 @@ import numpy as np
 from graspapp.errors import InputError
 from graspapp.geometry.gripper import (PAD_OVERLAP, closing_extent, contact_in_cone, contact_patches, grasp_centres,
                                        gripper_regions, pads_covered, pads_overlap, points_in_grasp_frames)
-from graspapp.perception.cloud import mirrored_far_side
 from graspapp.registry import Registry
 from graspapp.robots import GripperSpec
 from graspapp.types import GraspSet, PointCloud
@@ -68,12 +64,11 @@ class AnalyticRanker(GraspRanker):
 
     def __init__(self, gripper: GripperSpec, fill_points: int = 30, contact_band: float = 0.005,
                  friction_cone: bool = True, pad_overlap: float = PAD_OVERLAP, min_spare: float = 0.006,
-                 thin_back_face: float = 0.02, mirror: bool = False):
+                 thin_back_face: float = 0.02):
         self.gripper, self.fill_points, self.contact_band = gripper, fill_points, contact_band
         self.thin_back_face = thin_back_face  # m: seen span under which a far contact facing away is the back face (0: off)
         self.friction_cone, self.pad_overlap = friction_cone, pad_overlap
         self.min_spare = min_spare  # m: the antipodal generator's own rule (2 mm each side, 2 mm under the stroke)
-        self.mirror = mirror  # the min_spare width counts the mirrored far side (with a viewpoint)
 
     def score(self, cloud: PointCloud, grasps: GraspSet, hidden: np.ndarray | None = None) -> GraspSet:
         if cloud.frame != grasps.frame:
@@ -89,8 +84,6 @@ class AnalyticRanker(GraspRanker):
         tcp = grasp_centres(grasps.poses, g)
         seen = len(cloud)
         points = cloud.points if hidden is None else np.r_[cloud.points, np.asarray(hidden, float).reshape(-1, 3)]
-        far = (points_in_grasp_frames(grasps.poses, mirrored_far_side(cloud.points, cloud.viewpoint))
-               if self.mirror and cloud.viewpoint is not None else np.zeros((len(grasps), 0, 3)))
         for chunk in np.array_split(np.arange(len(grasps)), max(1, len(grasps) // 128)):
             every = points_in_grasp_frames(grasps.poses[chunk], points)     # seen, then hidden points
             body, closing_every = gripper_regions(every, g, g.max_width, swept=True)
@@ -126,21 +119,9 @@ class AnalyticRanker(GraspRanker):
             if self.friction_cone:  # each contact's mean normal, as the antipodal generator tests its own
                 usable &= contact_in_cone(facing_min, g.pad_friction) & contact_in_cone(facing_max, g.pad_friction)
             usable &= pads_overlap(every, closing_every, g, self.pad_overlap, self.contact_band)
-            usable &= g.max_width - self.width(xmin, xmax, far[chunk]) >= self.min_spare
+            usable &= g.max_width - (xmax - xmin) >= self.min_spare
             scores[chunk] = np.where(usable, 0.45 * antipodal + 0.2 * fill + 0.15 * centred + 0.2 * near, 0.0)
         return grasps.with_scores(scores)
-
-    def width(self, xmin: np.ndarray, xmax: np.ndarray, far: np.ndarray) -> np.ndarray:
-        """(G,) the object's width between the open fingers: from ``xmin`` to ``xmax`` (the
-        seen and hidden points between them), widened by the ``far`` points (G, K, 3, grasp
-        frames) at the fingers' height between or inside the open fingers."""
-        g = self.gripper
-        x, y, z = far[..., 0], far[..., 1], far[..., 2]
-        near = ((z > g.finger_base_z) & (z < g.finger_tip_z) & (np.abs(y) < g.finger_width / 2)
-                & (np.abs(x) < g.max_width / 2 + g.finger_thickness))
-        lo = np.minimum(xmin, np.where(near, x, np.inf).min(1, initial=np.inf))
-        hi = np.maximum(xmax, np.where(near, x, -np.inf).max(1, initial=-np.inf))
-        return hi - lo
 
 
 @register_ranker("generator")
