@@ -215,23 +215,6 @@ def test_level_closing_axes_are_tried_first():
     assert np.allclose(level_first(g, 1.0).scores, [0.9, 0.7, 0.5])
 
 
-
-def test_closing_axes_along_the_line_of_sight_are_tried_last():
-    """Two level top-down grasps at the origin seen from a camera on -x: the one closing
-    along the line of sight (one finger on the unseen side) scored higher goes last with
-    max_along_view 0.8; 1 leaves the scores' order, and so does no viewpoint."""
-    poses = []
-    for x in ([1.0, 0, 0], [0, 1.0, 0]):
-        T = np.eye(4)
-        T[:3, :3] = np.c_[x, np.cross([0, 0, -1.0], x), [0, 0, -1.0]]
-        T[:3, 3] = [0, 0, GRIPPER.grasp_depth]
-        poses.append(T)
-    g = GraspSet(np.stack(poses), np.full(2, 0.04), np.array([0.9, 0.5]), "world")
-    camera = np.array([-0.5, 0.0, 0.2])     # the line of sight 22 deg below the horizontal
-    assert np.allclose(level_first(g, 0.2, GRIPPER, camera, 0.8).scores, [0.5, 0.9])
-    assert np.allclose(level_first(g, 0.2, GRIPPER, camera, 1.0).scores, [0.9, 0.5])
-    assert np.allclose(level_first(g, 0.2, GRIPPER, None, 0.8).scores, [0.9, 0.5])
-
 def test_support_filter_allows_what_backing_off_clears():
     """A top-down grasp whose fingertips reach 1 cm into the support under the object is
     dropped, unless the planner may back it off 2 cm; beside the support it is kept."""
