@@ -73,9 +73,6 @@ class RankingConfig:
     # first (ranking.filters.level_first: a tilted one jams the object against the support);
     # 1: score order alone
     level_first: float = 0.2
-    # ... and within each group, grasps whose closing axis lies along the camera's line of
-    # sight (|cos| above this) after the rest: their far finger closes on the unseen side; 1: off
-    max_along_view: float = 1.0
     # with the robot's frame known: fill the space under the observed object down to the
     # support (perception.cloud.support_columns) for the gripper-volume checks and planning
     fill_hidden: bool = True
@@ -93,8 +90,6 @@ class RankingConfig:
             raise ConfigError(f"ranking.max_approach_up is a z component in [-1, 1], got {self.max_approach_up}")
         if not 0.0 <= self.level_first <= 1.0:
             raise ConfigError(f"ranking.level_first is a |z component| in [0, 1], got {self.level_first}")
-        if not 0.0 <= self.max_along_view <= 1.0:
-            raise ConfigError(f"ranking.max_along_view is a |cos| in [0, 1] (1: off), got {self.max_along_view}")
 
 
 @dataclass(frozen=True)
@@ -233,8 +228,7 @@ class Pipeline:
                   if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
         checked = PointCloud(with_hidden(perc.cloud_world.points, hidden), "world")
         kept, report = filter_grasps(scored, checked, self.gripper, threshold=self.threshold, **limits)
-        ranked = (level_first(kept, rc.level_first, self.gripper, seen.viewpoint, rc.max_along_view)
-                  if robot_frame else kept.sorted())
+        ranked = level_first(kept, rc.level_first) if robot_frame else kept.sorted()
         status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
         stages.append(StageResult("rank", status, time.perf_counter() - t,
                                   {"kept": len(ranked), **asdict(report)}))

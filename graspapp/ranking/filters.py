@@ -75,23 +75,11 @@ def filter_grasps(grasps: GraspSet, cloud: PointCloud, gripper: GripperSpec, *, 
     return grasps.select(np.flatnonzero(keep)), FilterReport(n, *counts, int(keep.sum()))
 
 
-def level_first(grasps: GraspSet, max_tilt: float, gripper: GripperSpec | None = None,
-                viewpoint: np.ndarray | None = None, max_along_view: float = 1.0) -> GraspSet:
+def level_first(grasps: GraspSet, max_tilt: float) -> GraspSet:
     """The grasps whose closing axis is within ``max_tilt`` of level (|z component|, world
     frame) first, each group highest score first. On a support, a finger that meets the
     object first slides it along the support to the other finger when the closing axis is
     level; when it is tilted, it pushes the object into the support (or off it), and with the
-    pads' friction the object jams (the fingers stall with one of them on the object).
-
-    With a ``viewpoint`` (the sensor origin, world frame) and ``max_along_view`` under 1,
-    within each group the grasps whose closing axis lies along the line of sight from
-    ``viewpoint`` to the grasp centre (|cos| above ``max_along_view``) go last: one of
-    their fingers closes on the side the view never saw, where the object may reach
-    farther than the seen points and the hidden columns say."""
+    pads' friction the object jams (the fingers stall with one of them on the object)."""
     tilted = np.abs(grasps.poses[:, 2, 0]) > max_tilt
-    along = np.zeros(len(grasps), bool)
-    if viewpoint is not None and max_along_view < 1.0 and len(grasps):
-        sight = grasp_centres(grasps.poses, gripper) - np.asarray(viewpoint, float)
-        sight /= np.linalg.norm(sight, axis=1, keepdims=True)
-        along = np.abs(np.einsum("ij,ij->i", grasps.poses[:, :3, 0], sight)) > max_along_view
-    return grasps.select(np.lexsort((-grasps.scores, along, tilted)))
+    return grasps.select(np.lexsort((-grasps.scores, tilted)))
