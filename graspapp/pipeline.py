@@ -151,7 +151,7 @@ class Pipeline:
         self.robot = load_robot(cfg.robot)
         self.gripper = self.robot.gripper
         self.kin = Kinematics(self.robot)
-        self.world = CollisionWorld(self.kin)
+        self.world = CollisionWorld(self.kin, support_margin=cfg.planner.support_margin)
         self.generator = make_generator(cfg.generator.name, gripper=self.gripper,
                                         **backend_options(GENERATORS, cfg.generator.options, cfg.generator.name,
                                                           "generator.options"))

@@ -121,3 +121,21 @@ def test_safety_limits_refuse_bad_trajectories(walled):
                              r.jerk_limits, dt=0.004, joint_names=r.arm_joints)
     with pytest.raises(SafetyError, match="exceeds"):
         limits.check(fast, qa)
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_fingers_may_come_closer_to_the_support_with_support_margin(robot):
+    """A top-down tool pose whose fingertips end 3 mm above a support: refused at the
+    collision world's 5 mm margin; with a 1 mm support_margin allowed on the approach (and
+    the lift, CARRY), not in TRANSIT; and the same pose 3 mm above a box that is not the
+    support is refused still."""
+    r = load_robot(robot)
+    kin = Kinematics(r)
+    tip = r.gripper.finger_tip_z                   # the fingertips' depth along the tool's z
+    T = make_pose(np.diag([1.0, -1.0, -1.0]), [0.5, 0.0, 0.1 + tip + 0.003])
+    for support, margin, expect in ((True, None, (False, False, False)), (True, 0.001, (True, True, False)),
+                                    (False, 0.001, (False, False, False))):
+        world = CollisionWorld(kin, support_margin=margin)
+        world.add_box("support", make_pose(t=[0.5, 0.0, 0.05]), (0.2, 0.2, 0.1), support=support)
+        got = tuple(world.tool_pose_valid(T, m) for m in (Mode.APPROACH, Mode.CARRY, Mode.TRANSIT))
+        assert got == expect, (support, margin, got)

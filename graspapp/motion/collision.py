@@ -62,11 +62,15 @@ def convex_from_points(points: np.ndarray):
 
 
 class CollisionWorld:
-    def __init__(self, kin: Kinematics, margin: float = 0.005):
+    def __init__(self, kin: Kinematics, margin: float = 0.005, support_margin: float | None = None):
+        """``margin`` (m): the clearance every checked pair must keep; ``support_margin``
+        (default ``margin``): the fingers' from the support in APPROACH and CARRY, where a
+        grasp on a flat object closes with its fingertips just above the support."""
         self.kin = kin
         self.model = kin.model
         self.geom = kin.geom_model.copy()
         self.margin = margin
+        self.support_margin = margin if support_margin is None else support_margin
         self._robot_geoms = list(range(len(self.geom.geometryObjects)))
         self._link_of = {i: self.model.frames[g.parentFrame].name for i, g in enumerate(self.geom.geometryObjects)}
         tool_joint = self.model.frames[kin.frame_id(kin.robot.tool_frame)].parentJoint
@@ -176,10 +180,17 @@ class CollisionWorld:
                     data.activateCollisionPair(k)
                 else:
                     data.deactivateCollisionPair(k)
-            for req in data.collisionRequests:
-                req.security_margin = self.margin
+            for cp, req in zip(self.geom.collisionPairs, data.collisionRequests):
+                req.security_margin = self._margin(cp.first, cp.second, mode)
             self._data[mode] = data
         return self._data[mode]
+
+    def _margin(self, a: int, b: int, mode: Mode) -> float:
+        """The clearance geometries ``a`` and ``b`` must keep in ``mode``."""
+        names = {self.geom.geometryObjects[i].name for i in (a, b)}
+        finger = a in self.finger_geoms or b in self.finger_geoms
+        near_support = mode in (Mode.APPROACH, Mode.CARRY) and self._support in names
+        return self.support_margin if finger and near_support else self.margin
 
     def tool_pose_valid(self, T_world_tool: np.ndarray, mode: Mode = Mode.TRANSIT) -> bool:
         """Whether the gripper (every geometry on the tool's joint: hand, fingers, camera)
@@ -188,7 +199,6 @@ class CollisionWorld:
         frame = self.model.frames[self.kin.frame_id(self.kin.robot.tool_frame)]
         T_world_joint = T_world_tool @ np.linalg.inv(frame.placement.homogeneous)
         req, res = coal.CollisionRequest(), coal.CollisionResult()
-        req.security_margin = self.margin
         for gi, g in enumerate(self.geom.geometryObjects[:len(self._robot_geoms)]):
             if g.parentJoint != frame.parentJoint:
                 continue
@@ -200,6 +210,7 @@ class CollisionWorld:
                         mode is Mode.APPROACH and gi in self.finger_geoms))):
                     continue
                 To = obst.placement.homogeneous
+                req.security_margin = self._margin(gi, oid, mode)
                 res.clear()
                 if coal.collide(g.geometry, tg, obst.geometry, coal.Transform3s(To[:3, :3].copy(), To[:3, 3].copy()),
                                 req, res):

@@ -50,6 +50,8 @@ class PlannerConfig:
     place_clearance: float = 0.03   # m between the carried object and the bin's walls' top / its floor
     place_margin: float = 0.015     # m from the bin's walls: the turns of the footprint that keep it go first
     backoff_overlap: float = 0.01   # m: the most of each finger pad a grasp backed off must still cover
+    support_margin: float = 0.005   # m the fingers keep from the support on the approach, close and lift
+                                    # (every other pair keeps the collision world's 5 mm)
     speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
                                     # of the limits (graspapp pick: 0.1 on a real arm)
 
