@@ -70,28 +70,14 @@ def test_a_grasp_into_the_support_is_backed_off(pipe):
     centre, pts = cube(pipe)
     pipe.world.set_object(pts, pipe.robot.workcell.support_size[2])
     low = top_grasp(pipe, centre, depth=0.015)       # fingertips at the support top, within its margin
-    T = pipe.planner._feasible_grasp_pose(low, 0.05, pts)
+    T = pipe.planner._feasible_grasp_pose(low, pts)
     assert T is not None
     back = np.linalg.norm(T[:3, 3] - low[:3, 3])
     assert 0.005 <= back <= pipe.planner.cfg.max_backoff + 1e-9
     assert np.allclose(T[:3, :3], low[:3, :3])       # along the approach axis only
-    assert pipe.planner._feasible_grasp_pose(top_grasp(pipe, centre, depth=0.2), 0.05, pts) is None
+    assert pipe.planner._feasible_grasp_pose(top_grasp(pipe, centre, depth=0.2), pts) is None
     pipe.world.clear_object()
 
-
-
-def test_a_tilted_grasp_keeps_its_sinking_finger_off_the_support(pipe):
-    """A grasp on the 5 cm cube from above, its closing axis 8.6 deg off level (z component
-    0.15) and its lower fingertip just clear of the support: closing to 78 mm it stays
-    clear as it is; closing to 20 mm the lower finger sinks 4.5 mm, so it is backed off."""
-    centre, pts = cube(pipe)
-    pipe.world.set_object(pts, pipe.robot.workcell.support_size[2])
-    a = np.arcsin(0.15)
-    R = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]]) @ np.diag([1.0, -1.0, -1.0])
-    T = make_pose(R, centre - R[:, 2] * pipe.gripper.grasp_depth)
-    back = [np.linalg.norm(pipe.planner._feasible_grasp_pose(T, w, pts)[:3, 3] - T[:3, 3]) for w in (0.078, 0.02)]
-    assert back[0] == 0.0 and back[1] > 0.004, back
-    pipe.world.clear_object()
 
 def test_a_bar_lying_flat_is_grasped_by_the_ends_of_long_pads():
     """The UR10e gripper's pads are 30 mm long: on a bar 18 mm high lying on the support,
@@ -108,7 +94,7 @@ def test_a_bar_lying_flat_is_grasped_by_the_ends_of_long_pads():
         ur.world.set_object(pts, top)
         # from above, closing across the bar, the fingertips 4 mm into the support
         T = make_pose(np.diag([1.0, -1.0, -1.0]), np.r_[ur.robot.workcell.support_xy, top - 0.004 + g.finger_tip_z])
-        backed = ur.planner._feasible_grasp_pose(T, 0.018, pts)
+        backed = ur.planner._feasible_grasp_pose(T, pts)
         assert (backed is not None) == kept, height
         if kept:
             assert top + 0.005 < backed[2, 3] - g.finger_tip_z < top + height - ur.planner.cfg.backoff_overlap
