@@ -199,20 +199,17 @@ class PickPlanner:
                 best = q
         return best
 
-    def _feasible_grasp_pose(self, T_grasp: np.ndarray, width: float, object_points: np.ndarray) -> np.ndarray | None:
+    def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
         """The grasp, backed off along its approach axis by up to ``max_backoff`` if the
         gripper would otherwise touch the workcell (fingertips into the support) and the
         object still fills the finger pads there: across (``pads_covered``), from each pad's
         end over half the pad and 40 % of it (``pads_overlap``), or over ``backoff_overlap``
         where that is less; else None. The cap is for long pads (the UR10e gripper's 30 mm):
         an object lying flat no longer fills half of one once the fingertips clear the
-        support (the Franka hand's 18 mm pads are under it). A closing axis that is not level
-        lowers one finger as it closes to ``width``: the gripper is checked that much lower
-        too, so the fingers keep ``support_margin`` from the support through the close."""
+        support (the Franka hand's 18 mm pads are under it)."""
         cfg = self.cfg
         g = self.robot.gripper
         overlap = min(PAD_OVERLAP, cfg.backoff_overlap / g.pad_length)
-        drop = abs(T_grasp[2, 0]) * max(g.max_width - width, 0.0) / 2   # m the lower finger sinks closing
         for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
             T = T_grasp @ make_pose(t=[0.0, 0.0, -back])
             if back > 0:
@@ -222,9 +219,7 @@ class PickPlanner:
                         & pads_overlap(local, closing, g, overlap))[0]:
                     return None
             T_pre = T @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
-            T_closed = make_pose(t=[0.0, 0.0, -drop]) @ T
-            if (self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre)
-                    and (not drop or self.world.tool_pose_valid(T_closed, Mode.APPROACH))):
+            if self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre):
                 return T
         return None
 
@@ -258,8 +253,7 @@ class PickPlanner:
         candidates = []
         gripper_free = False
         for flip in (0.0, np.pi):
-            T_grasp = self._feasible_grasp_pose(grasps.poses[i] @ make_pose(rot_z(flip)), grasps.widths[i],
-                                                object_points)
+            T_grasp = self._feasible_grasp_pose(grasps.poses[i] @ make_pose(rot_z(flip)), object_points)
             if T_grasp is None:
                 continue  # the gripper itself would hit the workcell: no arm can help
             gripper_free = True
