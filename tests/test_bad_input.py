@@ -163,6 +163,8 @@ CASES = [
     ("trial not a mesh", lambda c, t: ["trial", "--object", str(mesh_file(t, "text")), "--out", str(t / "o")],
      "not a mesh"),
     ("trial zero trials", lambda c, t: ["trial", "--trials", "0", "--out", str(t / "o")], "--trials must be"),
+    ("trial support margin in mm", lambda c, t: ["trial", "--set", "planner.support_margin=5", "--out", str(t / "o")],
+     "planner.support_margin is metres"),
     ("data unknown gripper", lambda c, t: ["data", "generate", "--out", str(t / "o"), "--set", "gripper=robotiq"],
      "unknown gripper"),
     ("data unknown family", lambda c, t: ["data", "generate", "--out", str(t / "o"), "--set", "families=['boxx']"],

@@ -50,15 +50,17 @@ class PlannerConfig:
     place_clearance: float = 0.03   # m between the carried object and the bin's walls' top / its floor
     place_margin: float = 0.015     # m from the bin's walls: the turns of the footprint that keep it go first
     backoff_overlap: float = 0.01   # m: the most of each finger pad a grasp backed off must still cover
-    support_margin: float = 0.005   # m the fingers keep from the support on the approach, close and lift
-                                    # (every other pair keeps the collision world's 5 mm)
+    support_margin: float = 0.005   # m the fingers keep from the support on the approach and while
+                                    # carrying (every other pair keeps the collision world's 5 mm)
     speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
                                     # of the limits (graspapp pick: 0.1 on a real arm)
 
     def __post_init__(self):
+        from graspapp.errors import ConfigError
         if not 0.0 < self.speed <= 1.0:
-            from graspapp.errors import ConfigError
             raise ConfigError(f"planner.speed must be in (0, 1] (a fraction of the joint limits), got {self.speed}")
+        if not 0.0 <= self.support_margin <= 0.05:
+            raise ConfigError(f"planner.support_margin is metres from the support, 0 to 0.05, got {self.support_margin}")
 
 
 @dataclass(frozen=True)
