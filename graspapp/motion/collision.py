@@ -187,10 +187,9 @@ class CollisionWorld:
 
     def _margin(self, a: int, b: int, mode: Mode) -> float:
         """The clearance geometries ``a`` and ``b`` must keep in ``mode``."""
-        names = {self.geom.geometryObjects[i].name for i in (a, b)}
-        finger = a in self.finger_geoms or b in self.finger_geoms
-        near_support = mode in (Mode.APPROACH, Mode.CARRY) and self._support in names
-        return self.support_margin if finger and near_support else self.margin
+        if mode is Mode.TRANSIT or self._obstacles.get(self._support) not in (a, b):
+            return self.margin
+        return self.support_margin if a in self.finger_geoms or b in self.finger_geoms else self.margin
 
     def tool_pose_valid(self, T_world_tool: np.ndarray, mode: Mode = Mode.TRANSIT) -> bool:
         """Whether the gripper (every geometry on the tool's joint: hand, fingers, camera)
