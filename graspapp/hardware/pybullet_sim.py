@@ -39,6 +39,12 @@ class PyBulletArm(Arm):
         fingers = {cell.joint_index[n] for n in cell.robot.finger_joints}
         self._finger_links = fingers  # link index == joint index in PyBullet
         self._base_links = {-1, 0} if cell.robot.name == "fr3" else {-1}
+        self._hand_links = set()      # fixed to the flange (hand, camera): see _collision
+        for j in range(self.ids[-1] + 1, pb.getNumJoints(cell.robot_body, **self.kw)):
+            info = pb.getJointInfo(cell.robot_body, j, **self.kw)
+            if info[2] == pb.JOINT_FIXED and info[16] in {self.ids[-1], *self._hand_links}:
+                self._hand_links.add(j)
+        self.gripper: PyBulletGripper | None = None   # set by PyBulletHardware
 
     def reset(self, q: np.ndarray) -> None:
         """Teleport to ``q`` (simulation only: trial setup)."""
@@ -60,10 +66,22 @@ class PyBulletArm(Arm):
                 if c[3] not in self._base_links and c[9] > CONTACT_FORCE:
                     return f"link {c[3]} hit {name} ({c[9]:.1f} N)"
         if cell.object_body is not None:
-            for c in pb.getContactPoints(body, cell.object_body, **self.kw):
-                if c[3] not in self._finger_links and c[9] > CONTACT_FORCE:
-                    return f"link {c[3]} hit the object ({c[9]:.1f} N)"
+            contacts = pb.getContactPoints(body, cell.object_body, **self.kw)
+            for c in contacts:
+                if c[3] in self._finger_links or c[9] <= CONTACT_FORCE:
+                    continue
+                if c[3] in self._hand_links and self._carried(contacts):
+                    continue
+                return f"link {c[3]} hit the object ({c[9]:.1f} N)"
         return None
+
+    def _carried(self, contacts) -> bool:
+        """The object hangs in the closed fingers and touches nothing else of the cell: its
+        push on the hand or the camera on it is then a force inside the flange's payload,
+        which no joint torque sees (a real arm makes no protective stop)."""
+        cell = self.cell
+        return (self.gripper is not None and self.gripper.closed and self._finger_links <= {c[3] for c in contacts}
+                and all(c[2] == cell.robot_body for c in pb.getContactPoints(cell.object_body, **self.kw)))
 
     def _execute(self, traj: JointTrajectory) -> MotionResult:
         t_end = traj.duration
@@ -108,6 +126,7 @@ class PyBulletGripper(Gripper):
         self.spec = cell.robot.gripper
         self.max_width = self.spec.max_width
         self.ids = [cell.joint_index[n] for n in cell.robot.finger_joints]
+        self.closed = False              # last commanded to grasp (not to a width)
         body = cell.robot_body
         c = pb.createConstraint(body, self.ids[0], body, self.ids[1], pb.JOINT_GEAR, [1, 0, 0], [0, 0, 0], [0, 0, 0],
                                 **self.kw)
@@ -119,6 +138,7 @@ class PyBulletGripper(Gripper):
     def reset(self, width: float) -> None:
         for j in self.ids:
             pb.resetJointState(self.cell.robot_body, j, width / 2, 0.0, **self.kw)
+        self.closed = False
         self._command(width, 20.0)
 
     def _command(self, width: float, force: float) -> None:
@@ -145,12 +165,14 @@ class PyBulletGripper(Gripper):
 
     def _move(self, width: float, speed: float) -> GripperState:
         width = float(np.clip(width, 0.0, self.max_width))
+        self.closed = False
         self._command(width, 20.0)
         self._run(width)
         return self.state()
 
     def _grasp(self, width: float, force: float, speed: float) -> GripperState:
         target = max(0.0, width - 0.01)  # aim past the object so the force builds up
+        self.closed = True
         self._command(target, force)
         self._run(target, max_seconds=3.0)
         return self.state()
@@ -185,6 +207,7 @@ class PyBulletHardware(RobotHardware):
         self.cell = cell
         self.arm = PyBulletArm(cell, safety)
         self.gripper = PyBulletGripper(cell, safety)
+        self.arm.gripper = self.gripper
         self.camera = PyBulletCamera(cell, depth_noise_rng)
 
     def connect(self) -> None:
