@@ -165,8 +165,6 @@ CASES = [
     ("trial zero trials", lambda c, t: ["trial", "--trials", "0", "--out", str(t / "o")], "--trials must be"),
     ("trial support margin in mm", lambda c, t: ["trial", "--set", "planner.support_margin=5", "--out", str(t / "o")],
      "planner.support_margin is metres"),
-    ("trial place tilt in radians out of range", lambda c, t: ["trial", "--set", "planner.place_tilts=[-0.5]", "--out",
-                                                              str(t / "o")], "planner.place_tilts are degrees"),
     ("data unknown gripper", lambda c, t: ["data", "generate", "--out", str(t / "o"), "--set", "gripper=robotiq"],
      "unknown gripper"),
     ("data unknown family", lambda c, t: ["data", "generate", "--out", str(t / "o"), "--set", "families=['boxx']"],

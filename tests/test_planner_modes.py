@@ -3,16 +3,13 @@ APPROACH lets the fingers (not the hand) into the object's hull, CARRY checks th
 object against the cell, the planner backs a grasp off the support, flips it about its
 approach axis when that is nearer, and walks the ranked list until one plans."""
 
-from dataclasses import replace
-
 import numpy as np
 import pytest
 
 from graspapp.geometry.se3 import make_pose, rot_z
 from graspapp.motion.collision import Mode
-from graspapp.motion.pick_planner import PickPlanner
 from graspapp.pipeline import Pipeline, PipelineConfig
-from graspapp.robots import Box, workcell_boxes
+from graspapp.robots import workcell_boxes
 from graspapp.types import GraspSet
 
 
@@ -156,46 +153,5 @@ def test_a_long_bar_is_turned_and_lowered_into_the_bin(pipe):
     assert np.all(placed[:, :2] >= lo + cfg.place_margin - 1e-3) and np.all(placed[:, :2] <= hi - cfg.place_margin + 1e-3)
     assert abs(placed[:, 2].min() - (floor + cfg.place_clearance)) < 2e-3
     assert np.ptp(placed[:, 0]) > 0.2                      # along the bin's 28 cm side
-
-
-def test_a_bar_longer_than_the_bin_is_tilted_by_the_least_tilt_that_fits(pipe):
-    """30 cm long, the bar fits inside the FR3's 26 x 20 cm bin at no turn about the
-    vertical: its place poses tilt it by the first of ``place_tilts`` (30 deg) about a
-    horizontal axis, and its footprint then fits; with no tilts it is dropped as before."""
-    top = pipe.robot.workcell.support_size[2]
-    grid = np.stack(np.meshgrid(np.linspace(-0.015, 0.015, 6), np.linspace(-0.15, 0.15, 50),
-                                np.linspace(0.0, 0.03, 6)), -1).reshape(-1, 3)
-    pts = grid + np.r_[pipe.robot.workcell.support_xy, top]
-    T_grasp = top_grasp(pipe, np.r_[pipe.robot.workcell.support_xy, top + 0.015])
-    poses = pipe.planner.place_poses(T_grasp, pts)
-    assert poses
-    lo, hi, floor, _ = pipe.robot.workcell.bin_inside
-    for _, T_release in poses:
-        assert np.degrees(np.arccos(-T_release[2, 2])) == pytest.approx(30.0, abs=1e-6)   # the tool pointed down
-        placed = (T_release @ np.linalg.inv(T_grasp) @ np.c_[pts, np.ones(len(pts))].T).T[:, :3]
-        assert np.all(placed[:, :2] >= lo - 1e-9) and np.all(placed[:, :2] <= hi + 1e-9)
-        assert placed[:, 2].min() == pytest.approx(floor + pipe.planner.cfg.place_clearance)
-    flat = PickPlanner(pipe.kin, pipe.world, replace(pipe.planner.cfg, place_tilts=()))
-    assert flat.place_poses(T_grasp, pts) == []
-
-
-def test_a_place_blocked_on_the_way_down_releases_where_the_line_stops():
-    """A box already in the bin (6 cm tall, under the bin's centre) stops the straight line
-    down: the bar is released where the line stops, above the box and inside the walls,
-    instead of from 18 cm above them with the gripper pointing down."""
-    p = Pipeline(PipelineConfig(generator=PipelineConfig().generator.__class__(name="antipodal")))
-    wc = p.robot.workcell
-    p.add_workcell_boxes([*workcell_boxes(wc), Box("in_bin", make_pose(t=[*wc.bin_xy, 0.04]), (0.16, 0.12, 0.06))])
-    top = wc.support_size[2]
-    grid = np.stack(np.meshgrid(np.linspace(-0.015, 0.015, 6), np.linspace(-0.08, 0.08, 30),
-                                np.linspace(0.0, 0.03, 6)), -1).reshape(-1, 3)
-    pts = grid + np.r_[wc.support_xy, top]
-    centre = np.r_[wc.support_xy, top + 0.015]
-    grasp = GraspSet(top_grasp(p, centre)[None], np.array([0.03]), np.ones(1), "world", p.gripper.name)
-    plan = p.planner.plan(p.robot.home, grasp, pts, wc.place_position, top, seed=0).plan
-    assert plan is not None
-    T_end = p.kin.fk(plan.transfer.positions[-1], p.robot.tool_frame)
-    placed = (T_end @ np.linalg.inv(plan.T_world_grasp) @ np.c_[pts, np.ones(len(pts))].T).T[:, :3]
-    lo, hi, _, wall = wc.bin_inside
-    assert np.all(placed[:, :2] >= lo) and np.all(placed[:, :2] <= hi)
-    assert 0.07 < placed[:, 2].min() < wall + p.planner.cfg.place_clearance - 0.01   # lowered, stopped above the box
+    # 30 cm long, it fits at no turn: dropped as before, the gripper pointing down over the bin
+    assert pipe.planner.place_poses(plan.T_world_grasp, centre + (pts - centre) * [1, 30 / 22, 1]) == []

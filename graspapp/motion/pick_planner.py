@@ -4,18 +4,14 @@ Grasps are tried in ranked order; the first with a complete valid plan wins (the
 rule). Every grasp is tried in both of its symmetric forms (rotated pi about the approach
 axis), and the one nearer the current wrist configuration is preferred.
 
-The place keeps the object as it was grasped, turned about the vertical (24 turns). Of the
-turns whose footprint (the observed cloud extruded down to the support, as carried in the
-hand) fits inside the bin's walls, the ones that keep ``place_margin`` from them come first,
-the others by how much less. An object that fits at no turn (longer than the bin) is also
-tilted about the bin's horizontal axes by the ``place_tilts`` in turn, and the least tilt
-at which some turn fits is used, the turns whose level footprint overhangs the walls least
-first (as it falls back towards level after the release). The footprint is centred on the
-bin and lowered straight down, from ``place_clearance`` above the walls to
-``place_clearance`` above the floor, or as far as that line goes where the hand or the
-object would meet the walls or what is in the bin (the deepest line first). An object that
-fits at no turn and tilt, or whose places cannot be reached, is dropped as before: the
-gripper pointing down with its grasp centre at ``place_position``.
+The place keeps the object as it was grasped, turned only about the vertical (24 turns).
+Of the turns whose footprint (the observed cloud extruded down to the support, as carried
+in the hand) fits inside the bin's walls, the ones that keep ``place_margin`` from them come
+first, the others by how much less. The footprint is centred on the bin and lowered
+straight down, from ``place_clearance`` above the walls to ``place_clearance`` above the
+floor. An object that fits at no turn, or whose turns cannot be reached, is dropped as
+before: the gripper pointing down with its grasp centre at ``place_position`` (from there a
+long object falls in tilted; released just above the walls, it lies across them).
 
 Example::
 
@@ -31,15 +27,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from graspapp.geometry.gripper import PAD_OVERLAP, gripper_regions, pads_covered, pads_overlap, points_in_grasp_frames
-from graspapp.geometry.se3 import make_pose, rot_x, rot_y, rot_z
+from graspapp.geometry.se3 import make_pose, rot_z
 from graspapp.motion.collision import CollisionWorld, Mode, extrude_down
 from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.planning import plan_rrt_connect, segment_valid
 from graspapp.motion.timing import time_parameterize
 from graspapp.types import GraspSet, JointTrajectory
-
-
-PLACE_TRIES = 24   # place poses tried per grasp (IK, path) before the drop over the bin
 
 
 @dataclass(frozen=True)
@@ -56,8 +49,6 @@ class PlannerConfig:
     max_backoff: float = 0.02       # m a grasp may be made shallower to clear the workcell
     place_clearance: float = 0.03   # m between the carried object and the bin's walls' top / its floor
     place_margin: float = 0.015     # m from the bin's walls: the turns of the footprint that keep it go first
-    place_tilts: tuple[float, ...] = (30.0, 45.0, 60.0)  # deg: tried in order where the object fits flat at
-                                    # no turn (long ones); () drops such an object over the bin instead
     backoff_overlap: float = 0.01   # m: the most of each finger pad a grasp backed off must still cover
     support_margin: float = 0.005   # m the fingers keep from the support on the approach and while
                                     # carrying (every other pair keeps the collision world's 5 mm)
@@ -68,8 +59,6 @@ class PlannerConfig:
         from graspapp.errors import ConfigError
         if not 0.0 < self.speed <= 1.0:
             raise ConfigError(f"planner.speed must be in (0, 1] (a fraction of the joint limits), got {self.speed}")
-        if not all(0.0 < t <= 90.0 for t in self.place_tilts):
-            raise ConfigError(f"planner.place_tilts are degrees from level, each in (0, 90], got {list(self.place_tilts)}")
         if not 0.0 <= self.support_margin <= 0.05:
             raise ConfigError(f"planner.support_margin is metres from the support, 0 to 0.05, got {self.support_margin}")
 
@@ -123,10 +112,8 @@ class PickPlanner:
                            restarts=self.cfg.ik_restarts if restarts is None else restarts,
                            accept=self.valid(mode))
 
-    def cartesian_line(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray, mode: Mode, rng,
-                       partial: bool = False) -> np.ndarray | None:
-        """Joint waypoints moving the tool on the straight line T0 -> T1 (same orientation);
-        None where it cannot be followed to T1, or with ``partial`` its followable start."""
+    def cartesian_line(self, q0: np.ndarray, T0: np.ndarray, T1: np.ndarray, mode: Mode, rng) -> np.ndarray | None:
+        """Joint waypoints moving the tool on the straight line T0 -> T1 (same orientation)."""
         dist = np.linalg.norm(T1[:3, 3] - T0[:3, 3])
         n = max(2, int(np.ceil(dist / self.cfg.cartesian_step)))
         path = [q0]
@@ -134,9 +121,10 @@ class PickPlanner:
             T = T0.copy()
             T[:3, 3] = T0[:3, 3] + (T1[:3, 3] - T0[:3, 3]) * (k / n)
             q = self.kin.ik(T, self.robot.tool_frame, path[-1], rng=rng, restarts=0)
-            if (q is None or np.abs(q - path[-1]).max() > self.cfg.max_joint_step
-                    or not segment_valid(path[-1], q, self.valid(mode))):
-                return np.array(path) if partial else None
+            if q is None or np.abs(q - path[-1]).max() > self.cfg.max_joint_step:
+                return None
+            if not segment_valid(path[-1], q, self.valid(mode)):
+                return None
             path.append(q)
         return np.array(path)
 
@@ -165,50 +153,36 @@ class PickPlanner:
         world, at grasp time) into the bin: the grasp's orientation turned about the
         vertical, at each of the 24 turns where the footprint fits inside the walls, centred
         on the bin; those that keep ``place_margin`` from the walls first, then by how much
-        less. Where no turn fits, the same turns tilted about the bin's two horizontal axes
-        by the ``place_tilts`` in order, the least tilt that fits first (at most
-        ``PLACE_TRIES`` poses). T_above holds the object's lowest point ``place_clearance``
-        above the walls, T_release above the floor. Empty when it fits at no turn or tilt."""
+        less. T_above holds the object ``place_clearance`` above the walls, T_release above
+        the floor. Empty when it fits at no turn."""
         cfg = self.cfg
         lo, hi, floor, wall = self.robot.workcell.bin_inside
         local = points_in_grasp_frames(T_grasp[None], carried)[0]     # tool frame
-        size = hi - lo
-        for tilt in (0.0, *cfg.place_tilts):
-            tilts = [np.eye(3)] if tilt == 0 else [r(a) for r in (rot_x, rot_y) for a in np.radians([tilt, -tilt])]
-            options = []
-            for yaw in np.linspace(0, 2 * np.pi, 24, endpoint=False):  # in order: ties keep it (a stable sort)
-                R_yaw = rot_z(yaw) @ T_grasp[:3, :3]
-                flat = local @ R_yaw.T
-                overflow = float(np.max(np.ptp(flat[:, :2], 0) - size))   # what the fall lays back down
-                for R_tilt in tilts:
-                    R = R_tilt @ R_yaw
-                    p = local @ R.T                                    # about the tool, world axes
-                    pmin, pmax = p.min(0), p.max(0)
-                    spare = size - (pmax[:2] - pmin[:2])
-                    if spare.min() < 0:
-                        continue
-                    xy = (lo + hi) / 2 - (pmin[:2] + pmax[:2]) / 2
-                    above = make_pose(R, [*xy, wall + cfg.place_clearance - pmin[2]])
-                    release = make_pose(R, [*xy, floor + cfg.place_clearance - pmin[2]])
-                    options.append(((max(overflow, 0.0), float(np.maximum(2 * cfg.place_margin - spare, 0).max())),
-                                    above, release))
-            if options:
-                return [(a, r) for _, a, r in sorted(options, key=lambda o: o[0])][:PLACE_TRIES]
-        return []
+        options = []
+        for yaw in np.linspace(0, 2 * np.pi, 24, endpoint=False):     # in order: ties keep it (a stable sort)
+            R = rot_z(yaw) @ T_grasp[:3, :3]
+            p = local @ R.T                                            # about the tool, world axes
+            pmin, pmax = p.min(0), p.max(0)
+            spare = (hi - lo) - (pmax[:2] - pmin[:2])
+            if spare.min() < 0:
+                continue
+            xy = (lo + hi) / 2 - (pmin[:2] + pmax[:2]) / 2
+            above = make_pose(R, [*xy, wall + cfg.place_clearance - pmin[2]])
+            release = make_pose(R, [*xy, floor + cfg.place_clearance - pmin[2]])
+            options.append((float(np.maximum(2 * cfg.place_margin - spare, 0).max()), above, release))
+        return [(a, r) for _, a, r in sorted(options, key=lambda o: o[0])]
 
     def transfer(self, q_lift: np.ndarray, T_grasp: np.ndarray, carried: np.ndarray, place_position: np.ndarray,
                  rng, seed: int) -> JointTrajectory | None:
         """From the lift's end into the bin (the attached object set): a collision-free path
-        to a place pose of ``place_poses`` and straight down to its release; where no line
-        down reaches its release, as far down as one goes (the deepest first); else to the
+        to a place pose of ``place_poses`` and straight down to its release, else to the
         gripper pointing down at ``place_position``."""
-        lines = []                           # every line down is as long (walls to floor): longest first
         for T_above, T_release in self.place_poses(T_grasp, carried):
             q_above = self.ik(T_above, q_lift, Mode.CARRY, rng, restarts=2)
-            if q_above is not None:
-                lines.append(self.cartesian_line(q_above, T_above, T_release, Mode.CARRY, rng, partial=True))
-        for down in sorted(lines, key=len, reverse=True):   # a stable sort: ties keep the place order
-            path = self.path(q_lift, down[0], Mode.CARRY, seed)
+            if q_above is None:
+                continue
+            down = self.cartesian_line(q_above, T_above, T_release, Mode.CARRY, rng)
+            path = None if down is None else self.path(q_lift, q_above, Mode.CARRY, seed)
             if path is not None:
                 return self.time(np.vstack([path, down[1:]]))
         q_place = self.place_configuration(place_position, q_lift, rng)
