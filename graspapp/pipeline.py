@@ -76,10 +76,6 @@ class RankingConfig:
     # with the robot's frame known: fill the space under the observed object down to the
     # support (perception.cloud.support_columns) for the gripper-volume checks and planning
     fill_hidden: bool = True
-    # and add the seen points mirrored through the vertical plane across the line of sight
-    # (perception.cloud.mirrored_far_side with up): the far side's top, where a finger of a
-    # grasp from above may land
-    fill_mirror: bool = False
     # after scoring, move each grasp that holds a thin part (2 cm or less across: a mug's wall
     # or handle) along its closing axis to centre the part (the seen points and their
     # mirrored far side), where the open gripper stays clear
@@ -223,8 +219,6 @@ class Pipeline:
         rc, wc = self.cfg.ranking, self.robot.workcell
         seen = perc.cloud_world
         hidden = support_columns(seen.points, wc.support_top) if robot_frame and rc.fill_hidden else None
-        if hidden is not None and rc.fill_mirror and seen.viewpoint is not None:
-            hidden = np.r_[hidden, mirrored_far_side(seen.points, seen.viewpoint, up=np.array([0.0, 0.0, 1.0]))]
         scored = self.ranker.score(seen, world, hidden=hidden)
         if rc.centre and seen.viewpoint is not None:   # after scoring: the ranker chooses among the grasps as given
             scored = replace(scored, poses=centred_between_fingers(

@@ -66,27 +66,6 @@ def test_the_mirrored_far_side_lies_on_the_hidden_faces_of_the_box(box_scene):
         mirrored_far_side(np.eye(3), np.full(3, 1 / 3))
 
 
-def test_the_mirror_through_a_vertical_plane_reaches_the_hidden_tops_far_edge(box_scene):
-    """Reflected through the vertical plane across the level line of sight, the seen top and
-    sides land on the box's hidden sides at their own heights, over the whole height (the
-    top's far edge too, where a finger from above would land); a view from straight above
-    has no such plane and reflects through the centre."""
-    obs, half, centre = box_scene
-    cloud = observation_to_cloud(obs).cloud_world
-    up = np.array([0.0, 0.0, 1.0])
-    far = mirrored_far_side(cloud.points, cloud.viewpoint, up=up)
-    assert len(far) > 0.2 * len(cloud)
-    d = box_surface_distance(far, half, centre)
-    assert np.median(d) < 0.004 and np.percentile(d, 90) < 0.01
-    level = (cloud.points.mean(0) - cloud.viewpoint) * [1, 1, 0]
-    level /= np.linalg.norm(level)
-    depth = lambda p: (p - centre) @ level                         # across the box, away from the camera
-    assert depth(far).mean() > 0 > depth(cloud.points).mean()     # behind the box's centre
-    assert far[:, 2].max() > centre[2] + half[2] - 0.006 and far[:, 2].min() > -0.005   # up to its top
-    above = cloud.points.mean(0) + [0, 0, 1.0]
-    assert np.allclose(mirrored_far_side(cloud.points, above, up=up), mirrored_far_side(cloud.points, above))
-
-
 def test_camera_and_world_clouds_agree(box_scene):
     obs, _, _ = box_scene
     res = observation_to_cloud(obs)

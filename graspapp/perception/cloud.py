@@ -138,7 +138,7 @@ def support_columns(points: np.ndarray, support_z: float, cell: float = 0.005, c
 
 
 def mirrored_far_side(points: np.ndarray, viewpoint: np.ndarray, radius: float = 0.004,
-                      quantile: float = 0.98, up: np.ndarray | None = None) -> np.ndarray:
+                      quantile: float = 0.98) -> np.ndarray:
     """(M, 3) points standing for the far side of an object seen from ``viewpoint`` alone: the
     seen ``points`` reflected through a centre, the symmetry prior of "Mind the gap" (Bohg et
     al. 2011) taken as central symmetry (boxes, cylinders, balls, ellipsoids). The centre lies
@@ -147,11 +147,7 @@ def mirrored_far_side(points: np.ndarray, viewpoint: np.ndarray, radius: float =
     farther where the view demands: its reflections (all but ``1 - quantile`` of them) must
     lie behind the seen surface along their rays. Reflections off the silhouette (no seen ray
     within ``radius`` of theirs at the object's distance) are dropped. Same frame and units
-    (metres) as the inputs. With ``up`` (a unit vector, the support's normal) the reflection
-    is through the plane along ``up`` through that centre, across the line of sight's level
-    part (Bohg et al.'s plane on the support): the near side's top maps onto the far side's
-    top, where a central reflection puts it under the object (into the support). A view
-    within 18 deg of ``up`` has no such plane: central symmetry then."""
+    (metres) as the inputs."""
     from scipy.spatial import ConvexHull, QhullError, cKDTree
     pts, v = np.asarray(points, float), np.asarray(viewpoint, float)
     if len(pts) < 2:
@@ -172,39 +168,23 @@ def mirrored_far_side(points: np.ndarray, viewpoint: np.ndarray, radius: float =
     seen_ray, seen_range = rays(pts)
     tree = cKDTree(seen_ray)
 
-    level = None if up is None else axis - np.dot(axis, up) * np.asarray(up, float)
-    if level is not None and np.linalg.norm(level) < np.sin(np.radians(18)):
-        level = None
-    if level is not None:
-        level /= np.linalg.norm(level)
-
-    def reflect(t):   # the reflections through the centre at distance t (the plane at t along level), and
-        # which fall behind the seen surface
-        out = 2 * (v + t * axis) - pts if level is None else pts - 2 * (pts @ level - t)[:, None] * level
+    def reflect(t):   # the reflections through the centre at distance t, and which fall behind the seen surface
+        out = 2 * (v + t * axis) - pts
         ray, rng = rays(out)
         gap, nn = tree.query(ray, distance_upper_bound=radius / dist)
         on = np.isfinite(gap)
-        if level is None:
-            return out[on], rng[on] >= seen_range[nn[on]]
-        # a plane's reflections of a surface seen from both sides of it (a top) land on that
-        # surface: those within ``radius`` of it count as behind it, and are dropped as seen
-        depth = rng[on] - seen_range[nn[on]]
-        return out[on][depth >= radius], depth >= -radius
+        return out[on], rng[on] >= seen_range[nn[on]]
 
     try:
         rim = np.unique(ConvexHull(seen_ray).simplices)
     except QhullError:                                      # a view of collinear points: no silhouette to read
         return np.zeros((0, 3))
-    if level is not None:      # the plane halfway across what is seen along the level line of sight
-        across = pts @ level
-        return reflect(float(across.min() + across.max()) / 2)[0]
-    centre = float(np.mean((pts[rim] - v) @ axis))
     lo, hi = dist, dist + 0.3                               # the centre is behind the seen surface's centroid
     for _ in range(13):                                    # to 0.04 mm
         mid = (lo + hi) / 2
         behind = reflect(mid)[1]
         lo, hi = (lo, mid) if not len(behind) or behind.mean() >= quantile else (mid, hi)
-    return reflect(max(hi, centre))[0]
+    return reflect(max(hi, float(np.mean((pts[rim] - v) @ axis))))[0]
 
 
 def model_input_points(cloud: PointCloud, n: int, seed: int) -> np.ndarray:
