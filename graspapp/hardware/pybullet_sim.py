@@ -2,7 +2,8 @@
 
 The arm tracks trajectories with position control at the simulation rate; unexpected
 contact of the arm with the workcell (or of a non-finger link with the object) stops the
-motion as a real arm's protective stop would. The fingers are coupled (gear constraint,
+motion as a real arm's protective stop would; the object held in the closed fingers and
+touching nothing else may rest on the hand (a force inside the payload, no joint sees it). The fingers are coupled (gear constraint,
 as the real hands' rack) and squeeze with force control.
 
 Example::
