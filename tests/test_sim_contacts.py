@@ -44,7 +44,9 @@ def collision(monkeypatch, hw, robot_on_object, object_on_others):
 
 def test_the_held_object_against_the_hand_is_no_collision_unless_it_touches_the_cell(monkeypatch, hw):
     arm, cell = hw.arm, hw.cell
+    palm = cell.link_index[{"fr3": "fr3_hand", "ur10e": "gripper_base"}[cell.robot.name]]
     hand = cell.link_index[cell.robot.camera_frame]      # the camera on the hand
+    assert {palm, hand} <= arm._hand_links and not arm._hand_links & {*arm.ids, *arm._finger_links}
     fingers = sorted(arm._finger_links)
     held = [contact(OBJECT, f, 30.0) for f in fingers]
     on_hand = [*held, contact(OBJECT, hand, 40.0)]
