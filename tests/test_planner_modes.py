@@ -138,7 +138,8 @@ def test_a_long_bar_is_turned_and_lowered_into_the_bin(pipe):
     """A 22 cm bar lying across the FR3's 26 x 20 cm bin (inside) fits only along its length:
     the planned transfer ends with the bar, as grasped, turned to fit inside the walls and
     lowered to ``place_clearance`` above the floor (the gripper pointing down over the bin's
-    centre, as before, left it overhanging a wall or dropped it from above the walls)."""
+    centre, as before, left it overhanging a wall or dropped it from above the walls). One
+    that fits at no turn is dropped so, turned to overhang the walls least."""
     top, cfg = pipe.robot.workcell.support_size[2], pipe.planner.cfg
     grid = np.stack(np.meshgrid(np.linspace(-0.015, 0.015, 6), np.linspace(-0.11, 0.11, 40),
                                 np.linspace(0.0, 0.03, 6)), -1).reshape(-1, 3)
@@ -153,5 +154,16 @@ def test_a_long_bar_is_turned_and_lowered_into_the_bin(pipe):
     assert np.all(placed[:, :2] >= lo + cfg.place_margin - 1e-3) and np.all(placed[:, :2] <= hi - cfg.place_margin + 1e-3)
     assert abs(placed[:, 2].min() - (floor + cfg.place_clearance)) < 2e-3
     assert np.ptp(placed[:, 0]) > 0.2                      # along the bin's 28 cm side
-    # 30 cm long, it fits at no turn: dropped as before, the gripper pointing down over the bin
-    assert pipe.planner.place_poses(plan.T_world_grasp, centre + (pts - centre) * [1, 30 / 22, 1]) == []
+    # 30 cm long, it fits at no turn: dropped as before, the gripper pointing down over the
+    # bin, turned so that the bar overhangs the walls least (along a diagonal: 3.3 cm; along
+    # the bin's 26 cm side 4 cm, across its 20 cm side 10 cm)
+    long = centre + (pts - centre) * [1, 30 / 22, 1]
+    assert pipe.planner.place_poses(plan.T_world_grasp, long) == []
+    local = (np.linalg.inv(plan.T_world_grasp) @ np.c_[long, np.ones(len(long))].T).T[:, :3]
+    wrist = pipe.robot.home + np.r_[np.zeros(len(pipe.robot.home) - 1), np.pi / 4]   # nearest: the bar across
+    for carried in (None, local):
+        q = pipe.planner.place_configuration(pipe.robot.workcell.place_position, wrist, np.random.default_rng(0),
+                                             carried)
+        R = pipe.kin.fk(q, pipe.robot.tool_frame)[:3, :3]
+        overhang = np.max(np.ptp((local @ R.T)[:, :2], 0) - (hi - lo))
+        assert overhang > 0.09 if carried is None else overhang < 0.035

@@ -10,8 +10,9 @@ in the hand) fits inside the bin's walls, the ones that keep ``place_margin`` fr
 first, the others by how much less. The footprint is centred on the bin and lowered
 straight down, from ``place_clearance`` above the walls to ``place_clearance`` above the
 floor. An object that fits at no turn, or whose turns cannot be reached, is dropped as
-before: the gripper pointing down with its grasp centre at ``place_position`` (from there a
-long object falls in tilted; released just above the walls, it lies across them).
+before: the gripper pointing down with its grasp centre at ``place_position``, turned about
+the vertical so that the object overhangs the walls least (from there a long object falls
+in tilted; released just above the walls, it lies across them).
 
 Example::
 
@@ -185,20 +186,29 @@ class PickPlanner:
             path = None if down is None else self.path(q_lift, q_above, Mode.CARRY, seed)
             if path is not None:
                 return self.time(np.vstack([path, down[1:]]))
-        q_place = self.place_configuration(place_position, q_lift, rng)
+        q_place = self.place_configuration(place_position, q_lift, rng,
+                                           points_in_grasp_frames(T_grasp[None], carried)[0])
         if q_place is None or not self.world.is_valid(q_place, Mode.CARRY):
             return None
         return self.move(q_lift, q_place, Mode.CARRY, seed)
 
-    def place_configuration(self, place_position: np.ndarray, seed_q: np.ndarray, rng) -> np.ndarray | None:
-        """Gripper pointing down with its grasp centre at ``place_position``, any yaw."""
-        best = None
+    def place_configuration(self, place_position: np.ndarray, seed_q: np.ndarray, rng,
+                            carried_local: np.ndarray | None = None) -> np.ndarray | None:
+        """Gripper pointing down with its grasp centre at ``place_position``: of the 8 yaws,
+        those where the ``carried_local`` points (tool frame) overhang the bin's walls least
+        (to the centimetre) first, then the one nearest ``seed_q``."""
+        lo, hi, _, _ = self.robot.workcell.bin_inside
+        best, best_key = None, None
         for yaw in np.linspace(0, 2 * np.pi, 8, endpoint=False):
             R = np.diag([1.0, -1.0, -1.0]) @ rot_z(yaw)
             T = make_pose(R, place_position - R[:, 2] * self.robot.gripper.grasp_depth)
             q = self.kin.ik(T, self.robot.tool_frame, seed_q, rng=rng, restarts=2)
-            if q is not None and (best is None or np.abs(q - seed_q).sum() < np.abs(best - seed_q).sum()):
-                best = q
+            if q is None:
+                continue
+            overhang = 0.0 if carried_local is None else np.max(np.ptp((carried_local @ R.T)[:, :2], 0) - (hi - lo))
+            key = (round(max(float(overhang), 0.0), 2), float(np.abs(q - seed_q).sum()))
+            if best_key is None or key < best_key:
+                best, best_key = q, key
         return best
 
     def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
