@@ -45,20 +45,20 @@ def collision(monkeypatch, hw, robot_on_object, object_on_others):
 def test_the_held_object_against_the_hand_is_no_collision_unless_it_touches_the_cell(monkeypatch, hw):
     arm, cell = hw.arm, hw.cell
     palm = cell.link_index[{"fr3": "fr3_hand", "ur10e": "gripper_base"}[cell.robot.name]]
-    hand = cell.link_index[cell.robot.camera_frame]      # the camera on the hand
-    assert {palm, hand} <= arm._hand_links and not arm._hand_links & {*arm.ids, *arm._finger_links}
+    camera = cell.link_index[cell.robot.camera_frame]    # the camera on the hand
+    assert {palm, camera} <= arm._hand_links and not arm._hand_links & {*arm.ids, *arm._finger_links}
     fingers = sorted(arm._finger_links)
     held = [contact(OBJECT, f, 30.0) for f in fingers]
-    on_hand = [*held, contact(OBJECT, hand, 40.0)]
+    on_hand = [*held, contact(OBJECT, camera, 40.0)]
     floor = [contact(cell.static_bodies["bin_floor"], -1, 5.0)]
     hw.gripper.closed = True
     assert collision(monkeypatch, hw, on_hand, []) is None                 # carried: inside the payload
     assert collision(monkeypatch, hw, held, []) is None
-    assert f"link {hand} hit the object" in collision(monkeypatch, hw, on_hand, floor)   # pressed into the bin
-    one_finger = [held[0], contact(OBJECT, hand, 40.0)]
-    assert f"link {hand} hit the object" in collision(monkeypatch, hw, one_finger, [])    # not held
+    assert f"link {camera} hit the object" in collision(monkeypatch, hw, on_hand, floor)   # pressed into the bin
+    one_finger = [held[0], contact(OBJECT, camera, 40.0)]
+    assert f"link {camera} hit the object" in collision(monkeypatch, hw, one_finger, [])    # not held
     wrist = cell.joint_index[cell.robot.arm_joints[-1]]                     # the last arm link: not the payload
     assert f"link {wrist} hit the object" in collision(monkeypatch, hw, [*held, contact(OBJECT, wrist, 40.0)], [])
     hw.gripper.closed = False                                              # open (the approach): any push counts
-    assert f"link {hand} hit the object" in collision(monkeypatch, hw, on_hand, [])
-    assert collision(monkeypatch, hw, [*held, contact(OBJECT, hand, 1.0)], []) is None   # under 2 N
+    assert f"link {camera} hit the object" in collision(monkeypatch, hw, on_hand, [])
+    assert collision(monkeypatch, hw, [*held, contact(OBJECT, camera, 1.0)], []) is None   # under 2 N

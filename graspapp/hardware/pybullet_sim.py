@@ -3,8 +3,9 @@
 The arm tracks trajectories with position control at the simulation rate; unexpected
 contact of the arm with the workcell (or of a non-finger link with the object) stops the
 motion as a real arm's protective stop would; the object held in the closed fingers and
-touching nothing else may rest on the hand (a force inside the payload, no joint sees it). The fingers are coupled (gear constraint,
-as the real hands' rack) and squeeze with force control.
+touching nothing else may rest on the hand (a force inside the payload, no joint sees it).
+The fingers are coupled (gear constraint, as the real hands' rack) and squeeze with force
+control.
 
 Example::
 
@@ -81,7 +82,7 @@ class PyBulletArm(Arm):
         push on the hand or the camera on it is then a force inside the flange's payload,
         which no joint torque sees (a real arm makes no protective stop)."""
         cell = self.cell
-        return (self.gripper is not None and self.gripper.closed and self._finger_links <= {c[3] for c in contacts}
+        return (self.gripper is not None and self.gripper.closed and self.gripper.both_touch(contacts)
                 and all(c[2] == cell.robot_body for c in pb.getContactPoints(cell.object_body, **self.kw)))
 
     def _execute(self, traj: JointTrajectory) -> MotionResult:
@@ -182,9 +183,12 @@ class PyBulletGripper(Gripper):
         """Holding: stopped open by more than 1 mm, with both finger links touching the object."""
         w = float(sum(s[0] for s in pb.getJointStates(self.cell.robot_body, self.ids, **self.kw)))
         body = self.cell.object_body
-        touching = set() if body is None else {c[3] for c in pb.getContactPoints(self.cell.robot_body, body,
-                                                                                  **self.kw)}
-        return GripperState(width=w, holding=w > 0.001 and set(self.ids) <= touching)
+        contacts = [] if body is None else pb.getContactPoints(self.cell.robot_body, body, **self.kw)
+        return GripperState(width=w, holding=w > 0.001 and self.both_touch(contacts))
+
+    def both_touch(self, contacts) -> bool:
+        """Both finger links are among the links of A in ``contacts`` (pb.getContactPoints rows)."""
+        return set(self.ids) <= {c[3] for c in contacts}
 
 
 class PyBulletCamera(Camera):
