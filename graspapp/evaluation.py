@@ -40,6 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from graspapp.data.acronym import acronym_object, read_acronym
 from graspapp.errors import GraspAppError, InputError
+from graspapp.ranking.rankers import list_rankers
 from graspapp.types import PointCloud
 
 MIN_DATASET_SUCCESS = 0.25  # the paper's filter: drop objects whose dataset grasps fail > 75 %
@@ -52,7 +53,7 @@ class EvalSettings:
     clouds: int = 3              # clouds per object (paper: 3 full / 20 single-view)
     grasps: int = 100            # grasps per cloud (paper: 100 full / 25 single-view)
     weights: str = "graspldm_single"
-    rank: bool = True            # also score with the classifier: top-1 / top-10 success
+    ranker: str = "analytic"     # top-1 / top-10 success after the pipeline's rank stage with this ranker ("": none)
     seed: int = 0
     split: str = "test"
     splits: str = ""             # a splits JSON (default DATA/splits.json)
@@ -151,7 +152,9 @@ def _generator(spec: str, weights: str):
 
 
 def _object_success(args) -> dict:
-    """Every generator on one object: success per cloud, and classifier top-k."""
+    """Every generator on one object: success per cloud, and the success of the top 1 and 10
+    that the pipeline's rank stage keeps (``pipeline.rank_grasps`` in the cloud's frame:
+    no table or reach rules; centred grasps are tested as centred; none kept counts 0)."""
     import torch
 
     from graspapp.robots import load_gripper
@@ -164,15 +167,18 @@ def _object_success(args) -> dict:
     rng = np.random.default_rng([st.seed, zlib.crc32(Path(h5).stem.encode())])  # stable across processes
     clouds = eval_clouds(mesh, st.view, st.clouds, rng)
     ranker = None
-    if st.rank:
+    if st.ranker:
+        from graspapp.pipeline import RankingConfig, rank_grasps
         from graspapp.ranking import make_ranker
-        ranker = make_ranker("classifier", gripper=gripper, weights=st.weights)
+        from graspapp.ranking.rankers import default_threshold
+        ranker = make_ranker(st.ranker, gripper=gripper, **({"weights": st.weights} if st.ranker == "classifier" else {}))
+        threshold, rc = default_threshold(st.ranker), RankingConfig(name=st.ranker)
     row = {"object": Path(h5).stem, "generators": {}}
     obj = GraspObject.from_record(rec)
     with GraspTester(gripper, obj) as tester:
         for spec in specs:
             gen = _generator(spec, st.weights)
-            succ, top1, top10, times = [], [], [], []
+            succ, top1, top10, kept, times = [], [], [], [], []
             for k, (cloud, R) in enumerate(clouds):
                 t0 = time.perf_counter()
                 if spec == RECON or spec.startswith(RECON + ":"):
@@ -182,13 +188,16 @@ def _object_success(args) -> dict:
                 times.append(time.perf_counter() - t0)
                 ok = np.array([tester.test(T).success for T in _to_mesh_frame(gs.poses, R)], bool)
                 succ.append(float(ok.mean()) if len(ok) else 0.0)
-                if ranker is not None and len(ok):
-                    order = np.argsort(-ranker.score(cloud, gs).scores, kind="stable")
-                    top1.append(float(ok[order[0]]))
-                    top10.append(float(ok[order[:10]].mean()))
+                if ranker is not None:
+                    ranked, _ = rank_grasps(ranker, threshold, rc, cloud, gs, gripper) if len(gs) else (gs, None)
+                    top = np.array([tester.test(T).success for T in _to_mesh_frame(ranked.poses[:10], R)], bool)
+                    top1.append(float(top[:1].sum()))
+                    top10.append(float(top.mean()) if len(top) else 0.0)
+                    kept.append(len(ranked))
             row["generators"][spec] = {"success": float(np.mean(succ)), "per_cloud": succ,
                                        "top1": float(np.mean(top1)) if top1 else None,
                                        "top10": float(np.mean(top10)) if top10 else None,
+                                       "kept": float(np.mean(kept)) if kept else None,
                                        "generate_s": float(np.median(times))}
     return row
 
@@ -211,9 +220,11 @@ def _success_stats(rows: list[dict], spec: str) -> dict:
     g = {"median": float(np.median(s)), "q25": float(np.percentile(s, 25)), "q75": float(np.percentile(s, 75)),
          "mean": float(s.mean()), "objects": len(rows),
          "generate_s_median": float(np.median([r["generators"][spec]["generate_s"] for r in rows]))}
-    for key in ("top1", "top10"):
-        vals = [r["generators"][spec][key] for r in rows if r["generators"][spec][key] is not None]
+    for key in ("top1", "top10", "kept"):
+        vals = [r["generators"][spec].get(key) for r in rows if r["generators"][spec].get(key) is not None]
         g[key] = float(np.mean(vals)) if vals else None
+        if key == "top10":
+            g["top10_median"] = float(np.median(vals)) if vals else None
     return g
 
 
@@ -225,6 +236,8 @@ def success_eval(data: Path, specs: list[str], settings: EvalSettings = EvalSett
         raise InputError(f"no test objects in '{data}'; check its splits.json")
     for spec in specs:  # fail early, in this process, on a bad spec or missing weights
         _generator(spec, settings.weights)
+    if settings.ranker and settings.ranker not in list_rankers():
+        raise InputError(f"unknown ranker '{settings.ranker}'; choose one of {', '.join(list_rankers())}")
     jobs = [(str(f), specs, settings) for f in files]
     rows = []
     if workers > 1:

@@ -145,6 +145,23 @@ class Proposal:
         return next((s.status for s in self.stages if not s.ok), None)
 
 
+def rank_grasps(ranker, threshold: float, rc: RankingConfig, seen: PointCloud, grasps: GraspSet,
+                gripper, hidden: np.ndarray | None = None, limits: dict | None = None) -> tuple[GraspSet, FilterReport]:
+    """The rank stage: score ``grasps`` on the ``seen`` cloud (same frame), centre them on
+    thin parts (``rc.centre``), drop those below ``threshold`` or whose open gripper meets
+    the seen or ``hidden`` points, and order them. ``limits``: ``filter_grasps``'s reach,
+    height, approach and support rules, in the robot's frame (then level closing axes
+    first); None: none of those (a cloud in a camera or object frame), score order."""
+    scored = ranker.score(seen, grasps, hidden=hidden)
+    if rc.centre and seen.viewpoint is not None:   # after scoring: the ranker chooses among the grasps as given
+        scored = replace(scored, poses=centred_between_fingers(
+            scored.poses, np.r_[seen.points, mirrored_far_side(seen.points, seen.viewpoint)], gripper)[0])
+    checked = PointCloud(with_hidden(seen.points, hidden), seen.frame)
+    kept, report = filter_grasps(scored, checked, gripper, threshold=threshold,
+                                 **(limits or dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf)))
+    return (level_first(kept, rc.level_first) if limits else kept.sorted()), report
+
+
 class Pipeline:
     def __init__(self, cfg: PipelineConfig = PipelineConfig()):
         self.cfg = cfg
@@ -219,16 +236,9 @@ class Pipeline:
         rc, wc = self.cfg.ranking, self.robot.workcell
         seen = perc.cloud_world
         hidden = support_columns(seen.points, wc.support_top) if robot_frame and rc.fill_hidden else None
-        scored = self.ranker.score(seen, world, hidden=hidden)
-        if rc.centre and seen.viewpoint is not None:   # after scoring: the ranker chooses among the grasps as given
-            scored = replace(scored, poses=centred_between_fingers(
-                scored.poses, np.r_[seen.points, mirrored_far_side(seen.points, seen.viewpoint)], self.gripper)[0])
         limits = (dict(max_reach=self.robot.max_reach, min_height=rc.min_height, max_approach_up=rc.max_approach_up,
-                       support=wc.support_bounds, backoff=self.cfg.planner.max_backoff)
-                  if robot_frame else dict(max_reach=np.inf, min_height=-np.inf, max_approach_up=np.inf))
-        checked = PointCloud(with_hidden(perc.cloud_world.points, hidden), "world")
-        kept, report = filter_grasps(scored, checked, self.gripper, threshold=self.threshold, **limits)
-        ranked = level_first(kept, rc.level_first) if robot_frame else kept.sorted()
+                       support=wc.support_bounds, backoff=self.cfg.planner.max_backoff) if robot_frame else None)
+        ranked, report = rank_grasps(self.ranker, self.threshold, rc, seen, world, self.gripper, hidden, limits)
         status = "ok" if len(ranked) else ("none above threshold" if report.below_threshold else "no grasps")
         stages.append(StageResult("rank", status, time.perf_counter() - t,
                                   {"kept": len(ranked), **asdict(report)}))

@@ -312,13 +312,42 @@ def test_recon_ceiling_tests_the_datasets_positives_in_the_clouds_frames(dataset
 
     trained, gen.vae = gen.vae, Identity()
     try:
-        st = EvalSettings(view="full", clouds=2, grasps=6, weights=str(run), split="train", rank=False)
+        st = EvalSettings(view="full", clouds=2, grasps=6, weights=str(run), split="train", ranker="")
         s = success_eval(dataset, [RECON], st, workers=1)
     finally:
         gen.vae = trained
     files = split_files(dataset, "train")
     held = [r["generators"][RECON]["success"] for r, f in zip(s["per_object"], files) if read_acronym(f).success.any()]
     assert len(held) >= 3 and np.mean(held) > 0.95, held
+
+
+def test_eval_top_k_tests_what_the_rank_stage_keeps(dataset, monkeypatch):
+    """top-1 / top-10 are the floating-gripper success of the grasps the pipeline's rank
+    stage keeps: a ranker that keeps none scores 0 however good the raw grasps are, and an
+    unknown ranker is refused before any object is evaluated."""
+    from dataclasses import replace
+
+    from graspapp.errors import InputError
+    from graspapp.evaluation import EvalSettings, success_eval
+    from graspapp.ranking.rankers import REGISTRY, AnalyticRanker
+
+    class KeepsNothing(AnalyticRanker):
+        default_threshold = 0.5
+
+        def score(self, cloud, grasps, hidden=None):
+            return grasps.with_scores(np.zeros(len(grasps)))
+
+    REGISTRY.names()
+    monkeypatch.setitem(REGISTRY._factories, "keeps_nothing", KeepsNothing)
+    st = EvalSettings(view="full", clouds=1, grasps=20, split="train")
+    rows = {name: [r["generators"]["antipodal"] for r in success_eval(dataset, ["antipodal"], replace(st, ranker=name),
+                                                                        workers=1)["per_object"]]
+            for name in ("analytic", "keeps_nothing")}
+    assert all(0 < r["kept"] <= 20 and 0 <= r["top10"] <= 1 for r in rows["analytic"])
+    assert np.mean([r["success"] for r in rows["keeps_nothing"]]) > 0.3
+    assert all(r["kept"] == r["top1"] == r["top10"] == 0 for r in rows["keeps_nothing"])
+    with pytest.raises(InputError, match="unknown ranker 'nope'"):
+        success_eval(dataset, ["antipodal"], replace(st, ranker="nope"), workers=1)
 
 
 def test_se3_emd_is_the_assignment_cost():

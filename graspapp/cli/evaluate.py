@@ -46,7 +46,10 @@ def add_parser(sub) -> None:
                                 "generators' ceiling")
         if name == "success":
             q.add_argument("--workers", type=int, default=2)
-            q.add_argument("--no-rank", action="store_true", help="skip the classifier's top-1/top-10 figures")
+            q.add_argument("--ranker", default="analytic",
+                           help="top-1/top-10: the grasps the pipeline's rank stage keeps with this ranker "
+                                "(default: analytic, the pipeline's; classifier: the shipped or --weights one)")
+            q.add_argument("--no-rank", action="store_true", help="skip the top-1/top-10 figures")
         if name == "task":
             q.add_argument("--guidance", type=float, default=None,
                            help="classifier-free guidance scale (default: the generator's, 1 = none)")
@@ -95,7 +98,7 @@ def run(args) -> int:
     single = args.view == "single"
     st = EvalSettings(view=args.view, clouds=args.clouds or (20 if single else 3),
                       grasps=args.grasps or (25 if single else 100), weights=args.weights,
-                      rank=not getattr(args, "no_rank", False), seed=args.seed, split=args.split, splits=args.splits,
+                      ranker="" if getattr(args, "no_rank", False) else getattr(args, "ranker", "analytic"), seed=args.seed, split=args.split, splits=args.splits,
                       guidance=getattr(args, "guidance", None))
     out = args.out or Path("out") / time.strftime(f"eval-{args.eval}-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
@@ -111,16 +114,19 @@ def run(args) -> int:
         print(f"{st.clouds} {st.view} clouds x {st.grasps} grasps; all {n} objects, and the {n - dropped} the paper's "
               f"filter keeps (dataset success >= 25 %)")
         w = max([22, *map(len, specs)])
+        if st.ranker:
+            print(f"top-1 / top-10 (mean and median over objects): the grasps the rank stage keeps with the "
+                  f"'{st.ranker}' ranker, none kept counting 0; kept: grasps per cloud")
         print(f"{'generator':{w}s} {'objects':>8s} {'median':>7s} {'IQR':>13s} {'mean':>6s} {'top-1':>6s} {'top-10':>7s} "
-              f"{'gen ms':>7s}")
+              f"{'(med)':>6s} {'kept':>6s} {'gen ms':>7s}")
         for table, label in (("generators", "all"), ("generators_filtered", "filtered")):
             for spec, g in summary[table].items():
                 if g is None:
                     continue
-                t1 = f"{g['top1']:.3f}" if g["top1"] is not None else "-"
-                t10 = f"{g['top10']:.3f}" if g["top10"] is not None else "-"
+                t1, t10, t10m, kept = (f"{g[k]:.3f}" if g.get(k) is not None else "-"
+                                       for k in ("top1", "top10", "top10_median", "kept"))
                 print(f"{spec:{w}s} {label:>8s} {g['median']:7.3f} {g['q25']:6.3f}-{g['q75']:.3f} {g['mean']:6.3f} "
-                      f"{t1:>6s} {t10:>7s} {g['generate_s_median'] * 1000:7.1f}")
+                      f"{t1:>6s} {t10:>7s} {t10m:>6s} {kept:>6s} {g['generate_s_median'] * 1000:7.1f}")
     elif args.eval == "emd":
         summary = emd_eval(args.data, specs, st, args.objects, args.resamples, progress)
         print(f"SE(3) EMD to dataset successes, {summary['objects']} objects, {args.resamples} resamples (lower is better)")
