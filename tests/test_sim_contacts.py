@@ -62,3 +62,24 @@ def test_the_held_object_against_the_hand_is_no_collision_unless_it_touches_the_
     hw.gripper.closed = False                                              # open (the approach): any push counts
     assert f"link {camera} hit the object" in collision(monkeypatch, hw, on_hand, [])
     assert collision(monkeypatch, hw, [*held, contact(OBJECT, camera, 1.0)], []) is None   # under 2 N
+
+
+@pytest.mark.parametrize("robot", ["fr3", "ur10e"])
+def test_objects_are_dropped_with_the_arm_at_home_and_never_touch_it(robot):
+    """At the URDF's zero angles the UR10e's arm lies over the support: objects dropped there
+    came to rest on it and fell off once the arm moved. The cell starts at home."""
+    import numpy as np
+    import pybullet as pb
+
+    from graspapp.sim.objects import resolve_object
+    spec = load_robot(robot)
+    cell = Workcell(spec)
+    try:
+        arm = [cell.joint_index[n] for n in spec.arm_joints]
+        assert np.allclose([s[0] for s in pb.getJointStates(cell.robot_body, arm, **cell.kw)], spec.home, atol=1e-6)
+        for seed in range(3):
+            cell.place_object(resolve_object("box_long"), np.random.default_rng(seed))
+            assert not pb.getContactPoints(cell.object_body, cell.robot_body, **cell.kw)
+            assert np.allclose([s[0] for s in pb.getJointStates(cell.robot_body, arm, **cell.kw)], spec.home, atol=2e-3)
+    finally:
+        cell.close()

@@ -43,6 +43,14 @@ class Workcell:
                             for j in range(pb.getNumJoints(self.robot_body, **kw))}
         self.link_index = {pb.getJointInfo(self.robot_body, j, **kw)[12].decode(): j
                            for j in range(pb.getNumJoints(self.robot_body, **kw))}
+        # The arm waits at home while objects are dropped: at the URDF's zero angles the
+        # UR10e's arm lies stretched out over the support, and an object dropped on it would
+        # rest on the arm and fall once the arm moved.
+        home = [self.joint_index[n] for n in robot.arm_joints]
+        for j, q in zip(home, robot.home):
+            pb.resetJointState(self.robot_body, j, float(q), 0.0, **kw)
+        pb.setJointMotorControlArray(self.robot_body, home, pb.POSITION_CONTROL, targetPositions=list(robot.home),
+                                     forces=[pb.getJointInfo(self.robot_body, j, **kw)[10] for j in home], **kw)
         self.object_body: int | None = None
         self.object_spec: ObjectSpec | None = None
         # Set to [] to record, every TRACE_STEPS steps of a motion or a grip, a row of arm
