@@ -98,7 +98,8 @@ def run(args) -> int:
     single = args.view == "single"
     st = EvalSettings(view=args.view, clouds=args.clouds or (20 if single else 3),
                       grasps=args.grasps or (25 if single else 100), weights=args.weights,
-                      ranker="" if getattr(args, "no_rank", False) else getattr(args, "ranker", "analytic"), seed=args.seed, split=args.split, splits=args.splits,
+                      ranker="" if getattr(args, "no_rank", False) else getattr(args, "ranker", "analytic"),
+                      seed=args.seed, split=args.split, splits=args.splits,
                       guidance=getattr(args, "guidance", None))
     out = args.out or Path("out") / time.strftime(f"eval-{args.eval}-%Y%m%d-%H%M%S")
     out.mkdir(parents=True, exist_ok=True)
