@@ -158,8 +158,8 @@ def test_a_long_bar_is_turned_and_lowered_into_the_bin(pipe):
     # bin, turned so that the bar overhangs the walls least (along a diagonal: 3.3 cm; along
     # the bin's 26 cm side 4 cm, across its 20 cm side 10 cm)
     long = centre + (pts - centre) * [1, 30 / 22, 1]
-    assert pipe.planner.place_poses(plan.T_world_grasp, long) == []
     local = (np.linalg.inv(plan.T_world_grasp) @ np.c_[long, np.ones(len(long))].T).T[:, :3]
+    assert pipe.planner.place_poses(plan.T_world_grasp, local) == []
     wrist = pipe.robot.home + np.r_[np.zeros(len(pipe.robot.home) - 1), np.pi / 4]   # nearest: the bar across
     for carried in (None, local):
         q = pipe.planner.place_configuration(pipe.robot.workcell.place_position, wrist, np.random.default_rng(0),

@@ -35,9 +35,9 @@ class PyBulletArm(Arm):
         super().__init__(safety)
         self.cell = cell
         self.joint_names = cell.robot.arm_joints
-        self.ids = [cell.joint_index[n] for n in self.joint_names]
+        self.ids = cell.arm_ids
         self.kw = cell.kw
-        self.forces = [pb.getJointInfo(cell.robot_body, j, **self.kw)[10] * 2 for j in self.ids]
+        self.forces = cell.arm_forces
         fingers = {cell.joint_index[n] for n in cell.robot.finger_joints}
         self._finger_links = fingers  # link index == joint index in PyBullet
         self._base_links = {-1, 0} if cell.robot.name == "fr3" else {-1}
@@ -50,13 +50,10 @@ class PyBulletArm(Arm):
 
     def reset(self, q: np.ndarray) -> None:
         """Teleport to ``q`` (simulation only: trial setup)."""
-        for j, v in zip(self.ids, q):
-            pb.resetJointState(self.cell.robot_body, j, float(v), 0.0, **self.kw)
-        self._hold(q)
+        self.cell.reset_arm(q)
 
     def _hold(self, q) -> None:
-        pb.setJointMotorControlArray(self.cell.robot_body, self.ids, pb.POSITION_CONTROL, targetPositions=list(q),
-                                     targetVelocities=[0.0] * len(q), forces=self.forces, **self.kw)
+        self.cell.hold_arm(q)
 
     def read_joints(self) -> np.ndarray:
         return np.array([s[0] for s in pb.getJointStates(self.cell.robot_body, self.ids, **self.kw)])

@@ -149,20 +149,19 @@ class PickPlanner:
         path = self.path(q_start, q_goal, mode, seed)
         return None if path is None else self.time(path)
 
-    def place_poses(self, T_grasp: np.ndarray, carried: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-        """(T_above, T_release) tool poses (world) that put the ``carried`` points (N, 3,
-        world, at grasp time) into the bin: the grasp's orientation turned about the
+    def place_poses(self, T_grasp: np.ndarray, carried_local: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """(T_above, T_release) tool poses (world) that put the ``carried_local`` points (N, 3,
+        tool frame of the grasp ``T_grasp``) into the bin: the grasp's orientation turned about the
         vertical, at each of the 24 turns where the footprint fits inside the walls, centred
         on the bin; those that keep ``place_margin`` from the walls first, then by how much
         less. T_above holds the object ``place_clearance`` above the walls, T_release above
         the floor. Empty when it fits at no turn."""
         cfg = self.cfg
         lo, hi, floor, wall = self.robot.workcell.bin_inside
-        local = points_in_grasp_frames(T_grasp[None], carried)[0]     # tool frame
         options = []
         for yaw in np.linspace(0, 2 * np.pi, 24, endpoint=False):     # in order: ties keep it (a stable sort)
             R = rot_z(yaw) @ T_grasp[:3, :3]
-            p = local @ R.T                                            # about the tool, world axes
+            p = carried_local @ R.T                                    # about the tool, world axes
             pmin, pmax = p.min(0), p.max(0)
             spare = (hi - lo) - (pmax[:2] - pmin[:2])
             if spare.min() < 0:
@@ -178,7 +177,8 @@ class PickPlanner:
         """From the lift's end into the bin (the attached object set): a collision-free path
         to a place pose of ``place_poses`` and straight down to its release, else to the
         gripper pointing down at ``place_position``."""
-        for T_above, T_release in self.place_poses(T_grasp, carried):
+        local = points_in_grasp_frames(T_grasp[None], carried)[0]     # tool frame
+        for T_above, T_release in self.place_poses(T_grasp, local):
             q_above = self.ik(T_above, q_lift, Mode.CARRY, rng, restarts=2)
             if q_above is None:
                 continue
@@ -186,8 +186,7 @@ class PickPlanner:
             path = None if down is None else self.path(q_lift, q_above, Mode.CARRY, seed)
             if path is not None:
                 return self.time(np.vstack([path, down[1:]]))
-        q_place = self.place_configuration(place_position, q_lift, rng,
-                                           points_in_grasp_frames(T_grasp[None], carried)[0])
+        q_place = self.place_configuration(place_position, q_lift, rng, local)
         if q_place is None or not self.world.is_valid(q_place, Mode.CARRY):
             return None
         return self.move(q_lift, q_place, Mode.CARRY, seed)

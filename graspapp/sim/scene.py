@@ -43,20 +43,28 @@ class Workcell:
                             for j in range(pb.getNumJoints(self.robot_body, **kw))}
         self.link_index = {pb.getJointInfo(self.robot_body, j, **kw)[12].decode(): j
                            for j in range(pb.getNumJoints(self.robot_body, **kw))}
+        self.arm_ids = [self.joint_index[n] for n in robot.arm_joints]
+        self.arm_forces = [pb.getJointInfo(self.robot_body, j, **kw)[10] * 2 for j in self.arm_ids]
         # The arm waits at home while objects are dropped: at the URDF's zero angles the
         # UR10e's arm lies stretched out over the support, and an object dropped on it would
         # rest on the arm and fall once the arm moved.
-        home = [self.joint_index[n] for n in robot.arm_joints]
-        for j, q in zip(home, robot.home):
-            pb.resetJointState(self.robot_body, j, float(q), 0.0, **kw)
-        pb.setJointMotorControlArray(self.robot_body, home, pb.POSITION_CONTROL, targetPositions=list(robot.home),
-                                     forces=[pb.getJointInfo(self.robot_body, j, **kw)[10] for j in home], **kw)
+        self.reset_arm(robot.home)
         self.object_body: int | None = None
         self.object_spec: ObjectSpec | None = None
         # Set to [] to record, every TRACE_STEPS steps of a motion or a grip, a row of arm
         # joints, gripper width and the object's centre-of-mass pose (x, y, z, quaternion xyzw).
         self.trace: list[np.ndarray] | None = None
         self._traced = [self.joint_index[n] for n in (*robot.arm_joints, *robot.finger_joints)]
+
+    def reset_arm(self, q) -> None:
+        """Teleport the arm to ``q`` and hold it there (simulation only: trial setup)."""
+        for j, v in zip(self.arm_ids, q):
+            pb.resetJointState(self.robot_body, j, float(v), 0.0, **self.kw)
+        self.hold_arm(q)
+
+    def hold_arm(self, q) -> None:
+        pb.setJointMotorControlArray(self.robot_body, self.arm_ids, pb.POSITION_CONTROL, targetPositions=list(q),
+                                     targetVelocities=[0.0] * len(q), forces=self.arm_forces, **self.kw)
 
     def record(self) -> None:
         if self.trace is None:
