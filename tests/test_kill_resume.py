@@ -87,8 +87,9 @@ def test_a_changed_code_default_refuses_to_resume(tmp_path, monkeypatch):
     options = REGISTRY.options
     monkeypatch.setattr(REGISTRY, "options",
                         lambda name: options(name) | ({"clearance": 0.0} if name == "graspldm" else {}))
-    with pytest.raises(ConfigError, match=r"generator\.options\.graspldm\.clearance 0\.003 -> 0\.0"):
+    with pytest.raises(ConfigError, match=r"generator\.options\.graspldm\.clearance 0\.003 -> 0\.0") as e:
         RunLog(tmp_path, result_config(cfg), config_toml(cfg))
+    assert "depths" not in str(e.value)     # a tuple default, read back as a list, is the same value
 
 
 def _labels(folder: Path) -> dict:

@@ -60,7 +60,7 @@ class RunLog:
         if saved.exists():
             old = json.loads(saved.read_text())
             if config_hash(old) != self.hash:
-                a, b = _flat(old), _flat(config)
+                a, b = _flat(old), _flat(json.loads(json.dumps(config, default=str)))  # as saved: tuples are lists
                 diff = sorted(k for k in a.keys() | b.keys() if a.get(k, "unset") != b.get(k, "unset"))
                 shown = ", ".join(f"{k} {a.get(k, 'unset')} -> {b.get(k, 'unset')}" for k in diff[:8])
                 raise ConfigError(f"'{folder}' holds trials of another config ({shown}); rerun with that config "
