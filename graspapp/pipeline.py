@@ -69,10 +69,11 @@ class RankingConfig:
     threshold: float | None = None  # None: the ranker's own (classifier 0.5, analytic 0.3)
     min_height: float = 0.005    # m above the table for the grasp centre
     max_approach_up: float = 0.2
-    # grasps whose closing axis is within this |z component| of level (world frame) are tried
-    # first (ranking.filters.level_first: a tilted one jams the object against the support);
-    # 1: score order alone
-    level_first: float = 0.2
+    # grasps are tried in groups by their closing axis's |z component| (world frame): within
+    # the first of these first, then the next, then the rest, each group by score
+    # (ranking.filters.level_first: a tilted one jams the object against the support);
+    # []: score order alone; None: the robot's own (robots/<robot>.toml, level_first)
+    level_first: tuple[float, ...] | None = None
     # with the robot's frame known: fill the space under the observed object down to the
     # support (perception.cloud.support_columns) for the gripper-volume checks and planning
     fill_hidden: bool = True
@@ -88,8 +89,10 @@ class RankingConfig:
             raise ConfigError(f"ranking.threshold must be in [0, 1] (scores are), got {self.threshold}")
         if not -1.0 <= self.max_approach_up <= 1.0:
             raise ConfigError(f"ranking.max_approach_up is a z component in [-1, 1], got {self.max_approach_up}")
-        if not 0.0 <= self.level_first <= 1.0:
-            raise ConfigError(f"ranking.level_first is a |z component| in [0, 1], got {self.level_first}")
+        lf = self.level_first
+        if lf is not None and not (all(0.0 <= t <= 1.0 for t in lf) and all(a < b for a, b in zip(lf, lf[1:]))):
+            raise ConfigError("ranking.level_first is a list of ascending |z components| in [0, 1], "
+                              f"got {list(self.level_first)}")
 
 
 @dataclass(frozen=True)
@@ -106,6 +109,13 @@ class PipelineConfig:
     perception: PerceptionConfig = PerceptionConfig()
     planner: PlannerConfig = PlannerConfig()
     sim: SimConfig = SimConfig()
+
+
+def with_robot_defaults(cfg: PipelineConfig) -> PipelineConfig:
+    """``cfg`` with the settings it leaves to the robot (None) filled from its robot file."""
+    if cfg.ranking.level_first is not None:
+        return cfg
+    return replace(cfg, ranking=replace(cfg.ranking, level_first=load_robot(cfg.robot).level_first))
 
 
 def backend_options(registry: Registry, table: dict, chosen: str, where: str) -> dict:
@@ -164,7 +174,7 @@ def rank_grasps(ranker, threshold: float, rc: RankingConfig, seen: PointCloud, g
 
 class Pipeline:
     def __init__(self, cfg: PipelineConfig = PipelineConfig()):
-        self.cfg = cfg
+        self.cfg = cfg = with_robot_defaults(cfg)
         self.robot = load_robot(cfg.robot)
         self.gripper = self.robot.gripper
         self.kin = Kinematics(self.robot)

@@ -197,6 +197,7 @@ class _RobotFile:
     planning_lower: tuple[float, ...] | None = None
     planning_upper: tuple[float, ...] | None = None
     hand_eye: HandEyeSpec | None = None
+    level_first: tuple[float, ...] = (0.2,)
 
 
 @dataclass(frozen=True)
@@ -226,6 +227,8 @@ class RobotSpec:
     planning_lower: np.ndarray | None
     planning_upper: np.ndarray | None
     hand_eye: HandEyeSpec | None = None
+    # the rank stage's default ranking.level_first for this cell (pipeline.RankingConfig)
+    level_first: tuple[float, ...] = (0.2,)
 
     @property
     def dof(self) -> int:
@@ -281,7 +284,8 @@ def load_robot(name: str) -> RobotSpec:
         camera_frame=f.camera_frame, arm_joints=f.arm_joints, finger_joints=f.finger_joints,
         velocity_scale=f.velocity_scale, acceleration_scale=f.acceleration_scale,
         jerk_scale=f.jerk_scale, max_reach=f.max_reach, camera=f.camera,
-        observation=f.observation, workcell=f.workcell, hand_eye=f.hand_eye, **arrays)
+        observation=f.observation, workcell=f.workcell, hand_eye=f.hand_eye, level_first=f.level_first,
+        **arrays)
 
 
 @functools.lru_cache(maxsize=None)

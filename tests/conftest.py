@@ -9,9 +9,8 @@ import pybullet as pb
 import pytest
 
 from graspapp.geometry.se3 import look_at
-from graspapp.pipeline import RankingConfig
 from graspapp.ranking import level_first
-from graspapp.robots import CameraSpec
+from graspapp.robots import CameraSpec, load_robot
 from graspapp.sim.camera import render
 from graspapp.types import GraspSet, Observation
 
@@ -26,11 +25,11 @@ def shared_path(*parts: str) -> Path:
     return path
 
 
-def in_pipeline_order(grasps) -> bool:
+def in_pipeline_order(grasps, robot: str = "fr3") -> bool:
     """Grasps (a dict or npz with world-frame "poses" and "scores") in the order the pipeline
-    tries them with its default ranking.level_first (ranking.filters.level_first)."""
+    tries them with ``robot``'s default ranking.level_first (ranking.filters.level_first)."""
     g = GraspSet(np.asarray(grasps["poses"]), np.asarray(grasps["widths"]), np.asarray(grasps["scores"]), "world")
-    return bool(np.array_equal(level_first(g, RankingConfig().level_first).poses, g.poses))
+    return bool(np.array_equal(level_first(g, load_robot(robot).level_first).poses, g.poses))
 
 
 @pytest.fixture

@@ -201,7 +201,8 @@ def test_filters_count_every_reason(cloud):
 def test_level_closing_axes_are_tried_first():
     """Top-down grasps whose closing axis leaves the horizontal by 30, 0 and 10 deg, the
     tilted one scored highest: with a limit of 0.2 (|z component|, about 11.5 deg) the two
-    level ones come first, by score; with 1 the order is the scores'."""
+    level ones come first, by score; with 1 or none the order is the scores'; with the cuts
+    0.1 and 0.2, 0 deg, then 10, then 30."""
     poses = []
     for deg in (30.0, 0.0, -10.0):
         a = np.radians(deg)
@@ -213,7 +214,26 @@ def test_level_closing_axes_are_tried_first():
     g = GraspSet(np.stack(poses), np.full(3, 0.04), np.array([0.9, 0.5, 0.7]), "world")
     assert np.allclose(level_first(g, 0.2).scores, [0.7, 0.5, 0.9])
     assert np.allclose(level_first(g, 1.0).scores, [0.9, 0.7, 0.5])
+    assert np.allclose(level_first(g, ()).scores, [0.9, 0.7, 0.5])
+    assert np.allclose(level_first(g, (0.1, 0.2)).scores, [0.5, 0.7, 0.9])   # 0 deg, then 10, then 30
 
+
+
+def test_level_first_is_the_robots_own_unless_the_config_sets_it():
+    """Unset, ranking.level_first is the robot file's (the UR10e's two groups, the FR3's one),
+    in the pipeline and in the config a run folder keeps; set, it stands; cuts out of order
+    or outside [0, 1] are refused, naming the key."""
+    from graspapp.cli.trial import result_config
+    from graspapp.errors import ConfigError
+    from graspapp.pipeline import PipelineConfig, RankingConfig, with_robot_defaults
+    assert with_robot_defaults(PipelineConfig(robot="ur10e")).ranking.level_first == (0.1, 0.2)
+    assert with_robot_defaults(PipelineConfig(robot="fr3")).ranking.level_first == (0.2,)
+    assert result_config(PipelineConfig(robot="ur10e"))["ranking"]["level_first"] == [0.1, 0.2]
+    given = PipelineConfig(robot="ur10e", ranking=RankingConfig(level_first=()))
+    assert with_robot_defaults(given).ranking.level_first == ()
+    for bad in ((0.2, 0.1), (0.1, 1.5)):
+        with pytest.raises(ConfigError, match="ranking.level_first"):
+            RankingConfig(level_first=bad)
 
 def test_support_filter_allows_what_backing_off_clears():
     """A top-down grasp whose fingertips reach 1 cm into the support under the object is

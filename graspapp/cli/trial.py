@@ -18,6 +18,7 @@ from graspapp.config import to_dict
 from graspapp.data.acronym import acronym_object
 from graspapp.errors import InputError
 from graspapp.execution.runlog import RunLog
+from graspapp.pipeline import with_robot_defaults
 from graspapp.sim.objects import OBJECT_SUFFIXES, ObjectSpec, list_objects, resolve_object
 from graspapp.types import SceneRecord
 
@@ -128,7 +129,7 @@ def result_config(cfg) -> dict:
     of mixing trials of the two."""
     from graspapp.generators.base import REGISTRY as GENERATORS
     from graspapp.ranking.rankers import REGISTRY as RANKERS
-    d = to_dict(cfg)
+    d = to_dict(with_robot_defaults(cfg))
     d["sim"].pop("gui", None)
     if cfg.generator.fallback_backend is None:  # "" or the generator itself: the same runs
         d["generator"].pop("fallback")

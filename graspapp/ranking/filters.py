@@ -75,11 +75,14 @@ def filter_grasps(grasps: GraspSet, cloud: PointCloud, gripper: GripperSpec, *, 
     return grasps.select(np.flatnonzero(keep)), FilterReport(n, *counts, int(keep.sum()))
 
 
-def level_first(grasps: GraspSet, max_tilt: float) -> GraspSet:
-    """The grasps whose closing axis is within ``max_tilt`` of level (|z component|, world
-    frame) first, each group highest score first. On a support, a finger that meets the
-    object first slides it along the support to the other finger when the closing axis is
-    level; when it is tilted, it pushes the object into the support (or off it), and with the
-    pads' friction the object jams (the fingers stall with one of them on the object)."""
-    tilted = np.abs(grasps.poses[:, 2, 0]) > max_tilt
-    return grasps.select(np.lexsort((-grasps.scores, tilted)))
+def level_first(grasps: GraspSet, tiers) -> GraspSet:
+    """The grasps in groups by how level their closing axis is (|z component|, world frame):
+    within the first of the ascending ``tiers`` (a number or a sequence) first, then within
+    the next, ..., then the rest; each group highest score first. On a support, a finger
+    that meets the object first slides it along the support to the other finger when the
+    closing axis is level; when it is tilted, it pushes the object into the support (or off
+    it), and with the pads' friction the object jams (the fingers stall with one of them on
+    the object). Tiers rather than one cut: the most level grasps first, without letting the
+    best-scored steep ones jump the ones barely over the cut."""
+    group = np.searchsorted(np.atleast_1d(np.asarray(tiers, float)), np.abs(grasps.poses[:, 2, 0]))
+    return grasps.select(np.lexsort((-grasps.scores, group)))
