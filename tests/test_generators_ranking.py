@@ -221,14 +221,16 @@ def test_level_closing_axes_are_tried_first():
 
 def test_level_first_is_the_robots_own_unless_the_config_sets_it():
     """Unset, ranking.level_first is the robot file's (the UR10e's two groups, the FR3's one),
-    in the pipeline and in the config a run folder keeps; set, it stands; cuts out of order
+    in the pipeline and in the config a run folder keeps (JSON and TOML); set, it stands; cuts out of order
     or outside [0, 1] are refused, naming the key."""
+    from graspapp.cli.common import config_toml
     from graspapp.cli.trial import result_config
     from graspapp.errors import ConfigError
     from graspapp.pipeline import PipelineConfig, RankingConfig, with_robot_defaults
     assert with_robot_defaults(PipelineConfig(robot="ur10e")).ranking.level_first == (0.1, 0.2)
     assert with_robot_defaults(PipelineConfig(robot="fr3")).ranking.level_first == (0.2,)
     assert result_config(PipelineConfig(robot="ur10e"))["ranking"]["level_first"] == [0.1, 0.2]
+    assert "level_first = [0.1, 0.2]" in config_toml(PipelineConfig(robot="ur10e"))
     given = PipelineConfig(robot="ur10e", ranking=RankingConfig(level_first=()))
     assert with_robot_defaults(given).ranking.level_first == ()
     for bad in ((0.2, 0.1), (0.1, 1.5)):

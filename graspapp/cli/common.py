@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from graspapp.config import apply_overrides, from_dict, read_toml, to_dict
-from graspapp.pipeline import PipelineConfig
+from graspapp.pipeline import PipelineConfig, with_robot_defaults
 from graspapp.robots import configs_dir
 
 DEFAULT_CONFIG = configs_dir() / "pipeline.toml"
@@ -62,7 +62,7 @@ def config_toml(cfg: PipelineConfig) -> str:
             if isinstance(v, dict):
                 out += [""] + emit(v, f"{prefix}.{k}" if prefix else k)
         return out
-    return "\n".join(emit(to_dict(cfg))) + "\n"
+    return "\n".join(emit(to_dict(with_robot_defaults(cfg)))) + "\n"
 
 
 def _toml_value(v) -> str:
