@@ -92,7 +92,7 @@ class RankingConfig:
         lf = self.level_first
         if lf is not None and not (all(0.0 <= t <= 1.0 for t in lf) and all(a < b for a, b in zip(lf, lf[1:]))):
             raise ConfigError("ranking.level_first is a list of ascending |z components| in [0, 1], "
-                              f"got {list(self.level_first)}")
+                              f"got {list(lf)}")
 
 
 @dataclass(frozen=True)

@@ -226,9 +226,8 @@ class RobotSpec:
     workcell: WorkcellSpec
     planning_lower: np.ndarray | None
     planning_upper: np.ndarray | None
+    level_first: tuple[float, ...]   # the rank stage's default ranking.level_first for this cell
     hand_eye: HandEyeSpec | None = None
-    # the rank stage's default ranking.level_first for this cell (pipeline.RankingConfig)
-    level_first: tuple[float, ...] = (0.2,)
 
     @property
     def dof(self) -> int:

@@ -218,11 +218,10 @@ def test_level_closing_axes_are_tried_first():
     assert np.allclose(level_first(g, (0.1, 0.2)).scores, [0.5, 0.7, 0.9])   # 0 deg, then 10, then 30
 
 
-
 def test_level_first_is_the_robots_own_unless_the_config_sets_it():
     """Unset, ranking.level_first is the robot file's (the UR10e's two groups, the FR3's one),
-    in the pipeline and in the config a run folder keeps (JSON and TOML); set, it stands; cuts out of order
-    or outside [0, 1] are refused, naming the key."""
+    in the pipeline and in the config a run folder keeps (JSON and TOML); set, it stands;
+    cuts out of order or outside [0, 1] are refused, naming the key."""
     from graspapp.cli.common import config_toml
     from graspapp.cli.trial import result_config
     from graspapp.errors import ConfigError
@@ -236,6 +235,7 @@ def test_level_first_is_the_robots_own_unless_the_config_sets_it():
     for bad in ((0.2, 0.1), (0.1, 1.5)):
         with pytest.raises(ConfigError, match="ranking.level_first"):
             RankingConfig(level_first=bad)
+
 
 def test_support_filter_allows_what_backing_off_clears():
     """A top-down grasp whose fingertips reach 1 cm into the support under the object is
