@@ -46,6 +46,9 @@ class GeneratorConfig:
     # when none of a batch's grasps passes ranking and planning, ask again (the next seed),
     # up to this many batches of num_grasps in all (a pick; `graspapp grasp` takes one batch)
     batches: int = 8
+    # when the planned grasp lies outside the first level group (ranking.level_first), a pick
+    # draws up to this many more batches (within `batches`) for a more level one
+    level_batches: int = 0
     # when those batches give no plan either, a pick takes one batch of this backend (its
     # options from the same table); the trial record names the backend of the executed grasp.
     # "" (or the generator itself): none. `--generator` on the command line clears it.
@@ -56,6 +59,8 @@ class GeneratorConfig:
             raise ConfigError(f"generator.num_grasps must be 1-10000, got {self.num_grasps}")
         if not 1 <= self.batches <= 100:
             raise ConfigError(f"generator.batches must be 1-100, got {self.batches}")
+        if not 0 <= self.level_batches <= 100:
+            raise ConfigError(f"generator.level_batches must be 0-100, got {self.level_batches}")
 
     @property
     def fallback_backend(self) -> str | None:

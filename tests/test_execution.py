@@ -1,6 +1,8 @@
 """The pick sequence against a test fake of the hardware interface (no simulator): the same
 interface a real arm's adapter implements, with safety checked before any motion."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -203,7 +205,9 @@ def test_a_new_batch_of_grasps_when_none_can_be_planned():
 
     class FakePipe:
         def __init__(self, batches, plannable_seed, first_failure="none above threshold", fallback=""):
-            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches, name="learned", fallback=fallback))
+            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches, name="learned", fallback=fallback,
+                                                                 level_batches=2),
+                                       ranking=SimpleNamespace(level_first=(0.2,)))
             self.generator = SimpleNamespace(seeded=True)
             self.fallback = SimpleNamespace() if fallback else None
             self.robot = SimpleNamespace(workcell=SimpleNamespace(place_position=np.zeros(3), support_top=0.0))
@@ -243,3 +247,60 @@ def test_a_new_batch_of_grasps_when_none_can_be_planned():
         _, got, failed = propose_and_plan(pipe, hw, None, seed=10, stages=[], record=record)
         assert failed == expect_failure and record.get("chosen_grasp", {}).get("generator") == used
         assert pipe.seeds == expect_seeds and record["batches"] == len(expect_seeds)
+
+
+def test_more_batches_are_drawn_for_a_level_grasp():
+    """When the planned grasp's closing axis is outside the first level group, a pick draws
+    up to generator.level_batches more batches (within generator.batches, never the
+    fallback's) and keeps the most level plan, the earliest on a tie."""
+    from types import SimpleNamespace
+
+    from graspapp.execution.pick import level_group, propose_and_plan
+    from graspapp.motion.pick_planner import PlanOutcome
+    from graspapp.pipeline import Proposal
+    from graspapp.types import GraspSet, StageResult
+
+    def tilted(x_z):  # a grasp pose whose closing axis (x) has this z component
+        a = np.arcsin(x_z)
+        T = np.eye(4)
+        T[[0, 0, 2, 2], [0, 2, 0, 2]] = np.cos(a), -np.sin(a), np.sin(a), np.cos(a)
+        return T
+
+    class FakePipe:
+        def __init__(self, tilts, batches=8, level_batches=2):
+            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=batches, name="learned", fallback="antipodal",
+                                                                 level_batches=level_batches),
+                                       ranking=SimpleNamespace(level_first=(0.1, 0.2)))
+            self.generator, self.fallback = SimpleNamespace(seeded=True), SimpleNamespace()
+            self.robot = SimpleNamespace(workcell=SimpleNamespace(place_position=np.zeros(3), support_top=0.0))
+            self.tilts, self.seeds = tilts, []   # per batch seed: the planned grasp's tilt, None: no plan
+
+        def propose(self, obs, *, seed, fallback=False):
+            self.seeds.append("fallback" if fallback else seed)
+            grasps = GraspSet(np.eye(4)[None], np.full(1, 0.04), np.ones(1), "world")
+            return Proposal(None, grasps, grasps, None, [StageResult("rank", "ok", 0.0)])
+
+        def plan(self, q, proposal, place, support, *, seed):
+            x_z = self.tilts.get(self.seeds[-1])
+            if x_z is None:
+                return PlanOutcome(None, tried=1, failures={"no IK": 1})
+            return PlanOutcome(replace(plan(), T_world_grasp=tilted(x_z)), tried=1)
+
+    assert [level_group((0.1, 0.2), tilted(z)) for z in (0.0, -0.05, 0.15, -0.3, 0.9)] == [0, 0, 1, 2, 2]
+    assert level_group((), tilted(0.9)) == 0
+    hw = fake()
+    for tilts, kw, expect_seeds, expect_tilt in (
+            ({0: 0.05}, {}, [0], 0.05),                       # level at once: one batch
+            ({0: 0.5, 1: 0.15, 2: 0.02}, {}, [0, 1, 2], 0.02),  # tilted, less tilted, level
+            ({0: 0.5, 1: 0.6, 2: 0.4}, {}, [0, 1, 2], 0.5),     # no better one: the first is kept
+            ({0: 0.15, 2: 0.5}, {}, [0, 1, 2], 0.15),           # a batch without a plan counts too
+            ({1: 0.5, 2: 0.05}, {}, [0, 1, 2], 0.05),           # the search begins at the first plan
+            ({0: 0.5, 1: 0.05}, {"level_batches": 0}, [0], 0.5),
+            ({0: 0.5, 1: 0.05}, {"batches": 1}, [0], 0.5),      # within generator.batches, no fallback
+    ):
+        pipe, record = FakePipe(tilts, **kw), {}
+        _, got, failed = propose_and_plan(pipe, hw, None, seed=0, stages=[], record=record)
+        assert failed is None and pipe.seeds == expect_seeds and record["batches"] == len(expect_seeds)
+        assert got.T_world_grasp[2, 0] == pytest.approx(expect_tilt)
+        assert record["chosen_grasp"]["T_world_grasp"][2][0] == pytest.approx(expect_tilt, abs=1e-5)
+        assert record["chosen_grasp"]["generator"] == "learned"

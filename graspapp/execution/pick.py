@@ -77,22 +77,35 @@ def move_to_observe(pipe, hw: RobotHardware, rng, seed: int) -> StageResult | No
 RESAMPLE = ("no grasps", "none above threshold", "no IK", "no collision-free plan")
 
 
+def level_group(cuts, T_world_grasp: np.ndarray) -> int:
+    """Which of ``ranking.level_first``'s groups a grasp pose (world frame) falls in: 0 for
+    the most level (closing axis |z| within the first cut), len(cuts) beyond the last."""
+    return int(np.searchsorted(np.asarray(cuts, float), abs(T_world_grasp[2, 0])))
+
+
 def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, stages: list, record: dict,
                      out_dir: Path | None = None, tag: str = ""):
     """Perceive, generate, rank, then plan from the joints read now; while none of a
     batch's grasps can be planned, again with the generator's next seed, up to
     ``generator.batches`` batches (one for generators whose grasps do not depend on the
-    seed), then one batch of the fallback generator if there is one. Every batch's stages
-    go to ``stages``; ``observation_to_plan_s``, ``batches`` and ``chosen_grasp`` (with the
-    ``generator`` that proposed it) to ``record``; with ``out_dir``, the camera view with
-    the last batch's ranked and the chosen grasps to ``<tag>_view.png``. Returns
-    (proposal, plan or None, failure reason or None)."""
+    seed), then one batch of the fallback generator if there is one. When the planned grasp
+    lies outside the first of the level groups (``ranking.level_first``), up to
+    ``generator.level_batches`` more of the generator's batches are drawn (within
+    ``generator.batches``) for a more level one; the most level plan is kept, the earliest
+    on a tie. Every batch's stages go to ``stages``; ``observation_to_plan_s``, ``batches``
+    and ``chosen_grasp`` (with the ``generator`` that proposed it) to ``record``; with
+    ``out_dir``, the camera view with the chosen batch's ranked and the chosen grasps to
+    ``<tag>_view.png``. Returns (proposal, plan or None, failure reason or None)."""
     t_obs = time.perf_counter()
     wc = pipe.robot.workcell
     cfg = pipe.cfg.generator
     tries = [(seed + k, False) for k in range(cfg.batches if pipe.generator.seeded else 1)]
     tries += [(seed, True)] if pipe.fallback is not None else []
-    for k, (batch_seed, fallback) in enumerate(tries):
+    best, left, drawn = None, None, 0   # best: (level group, proposal, plan, fallback)
+    for batch_seed, fallback in tries:
+        if left == 0 or (best is not None and fallback):
+            break
+        drawn += 1
         plan = None
         proposal = pipe.propose(obs, seed=batch_seed, fallback=fallback)
         stages.extend(proposal.stages)
@@ -104,9 +117,19 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
             stages.append(StageResult("plan", failed or "ok", time.perf_counter() - t,
                                       {"tried": outcome.tried, "failures": outcome.failures}))
             record["observation_to_plan_s"] = round(time.perf_counter() - t_obs, 4)
-        if failed not in RESAMPLE:
+        if plan is not None:
+            group = level_group(pipe.cfg.ranking.level_first, plan.T_world_grasp)
+            if best is None or group < best[0]:
+                best = (group, proposal, plan, fallback)
+            if group == 0 or fallback:
+                break
+        elif best is None and failed not in RESAMPLE:
             break
-    record["batches"] = k + 1
+        if best is not None:
+            left = cfg.level_batches if left is None else left - 1
+    record["batches"] = drawn
+    if best is not None:
+        _, proposal, plan, fallback = best
     if out_dir is not None:
         view = obs.rgb if proposal.ranked is None else draw_grasps(
             obs.rgb, obs.intrinsics.K, invert(obs.T_world_cam), proposal.ranked, pipe.gripper,
