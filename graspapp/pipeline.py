@@ -48,7 +48,7 @@ class GeneratorConfig:
     batches: int = 8
     # when the planned grasp lies outside the first level group (ranking.level_first), a pick
     # draws up to this many more batches (within `batches`) for a more level one
-    level_batches: int = 0
+    level_batches: int = 2
     # when those batches give no plan either, a pick takes one batch of this backend (its
     # options from the same table); the trial record names the backend of the executed grasp.
     # "" (or the generator itself): none. `--generator` on the command line clears it.
