@@ -33,6 +33,7 @@ from graspapp.hardware.base import RobotHardware
 from graspapp.hardware.safety import SafetyError
 from graspapp.motion.collision import Mode
 from graspapp.motion.pick_planner import PickPlan
+from graspapp.ranking.filters import level_groups
 from graspapp.types import JointTrajectory, Observation, StageResult
 from graspapp.viz import draw_grasps, save_rgb
 
@@ -80,7 +81,7 @@ RESAMPLE = ("no grasps", "none above threshold", "no IK", "no collision-free pla
 def level_group(cuts, T_world_grasp: np.ndarray) -> int:
     """Which of ``ranking.level_first``'s groups a grasp pose (world frame) falls in: 0 for
     the most level (closing axis |z| within the first cut), len(cuts) beyond the last."""
-    return int(np.searchsorted(np.asarray(cuts, float), abs(T_world_grasp[2, 0])))
+    return int(level_groups(T_world_grasp[None], cuts)[0])
 
 
 def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, stages: list, record: dict,

@@ -84,5 +84,11 @@ def level_first(grasps: GraspSet, tiers) -> GraspSet:
     it), and with the pads' friction the object jams (the fingers stall with one of them on
     the object). Tiers rather than one cut: the most level grasps first, without letting the
     best-scored steep ones jump the ones barely over the cut."""
-    group = np.searchsorted(np.atleast_1d(np.asarray(tiers, float)), np.abs(grasps.poses[:, 2, 0]))
-    return grasps.select(np.lexsort((-grasps.scores, group)))
+    return grasps.select(np.lexsort((-grasps.scores, level_groups(grasps.poses, tiers))))
+
+
+def level_groups(poses: np.ndarray, tiers) -> np.ndarray:
+    """(N,) the group of each (N, 4, 4) world-frame grasp pose by ``level_first``'s
+    ``tiers``: 0 within the first cut of level (|z component| of the closing axis), ...,
+    len(tiers) beyond the last."""
+    return np.searchsorted(np.atleast_1d(np.asarray(tiers, float)), np.abs(poses[:, 2, 0]))
