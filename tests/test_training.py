@@ -252,6 +252,28 @@ def test_shape_guidance_is_the_default_only_where_the_ddm_learnt_it(run, tmp_pat
         make_generator("graspldm", g, weights=str(tmp_path), guidance=2.0)
 
 
+def test_families_keep_only_those_categories(dataset, tmp_path):
+    """families (the curriculum's first stage): only the split's objects of those manifest
+    categories, "primitive" for all primitive families; a family the data lacks, or a
+    dataset without a manifest, is a one-line error."""
+    import shutil
+    from graspapp.errors import InputError
+    from graspapp.training.datasets import GraspDataset, split_files
+    train = split_files(dataset, "train")
+    cubes = split_files(dataset, "train", families=["cube"])
+    assert cubes and all(f.name.startswith("cube_") for f in cubes)
+    assert set(cubes) < set(train) and split_files(dataset, "train", families=["primitive"]) == train
+    with pytest.raises(InputError, match=r"families \['mug_handled'\] are not in"):
+        split_files(dataset, "train", families=["mug_handled"])
+    bare = tmp_path / "bare"
+    shutil.copytree(dataset, bare)
+    (bare / "manifest.json").unlink()
+    with pytest.raises(InputError, match="manifest.json"):
+        split_files(bare, "train", families=["cube"])
+    ds = GraspDataset(dataset, "train", "full", 256, 4, families=["cube"])
+    assert ds.files == cubes
+
+
 def test_single_view_without_renders_is_refused(tmp_path):
     from graspapp.errors import InputError
     (tmp_path / "splits.json").write_text('{"train": [], "test": []}')

@@ -59,14 +59,18 @@ def augment(points: np.ndarray, poses: np.ndarray, rng: np.random.Generator, jit
     return pts, T
 
 
-def split_files(folder: Path, split: str, splits: Path | None = None) -> list[Path]:
+def split_files(folder: Path, split: str, splits: Path | None = None, families: list[str] | tuple = ()) -> list[Path]:
     """The h5 files of ``split`` in ``splits`` (default ``folder/splits.json``); entries are
-    relative to ``folder`` or to ``folder/grasps`` (as in ACRONYM's own split files)."""
+    relative to ``folder`` or to ``folder/grasps`` (as in ACRONYM's own split files).
+    ``families``: only the objects of these categories (``folder/manifest.json``, written by
+    ``graspapp data generate``); ``"primitive"`` stands for the data engine's primitive families."""
     splits = Path(splits) if splits else folder / "splits.json"
     try:
         names = json.loads(splits.read_text())[split]
     except (OSError, KeyError, json.JSONDecodeError) as e:
         raise InputError(f"no split '{split}' in '{splits}' ({e}); run graspapp data generate or give a splits file") from None
+    if families:
+        names = _of_families(folder, names, families)
     out = []
     for n in names:
         path = next((p for p in (folder / n, folder / "grasps" / n) if p.exists()), None)
@@ -74,6 +78,21 @@ def split_files(folder: Path, split: str, splits: Path | None = None) -> list[Pa
             raise InputError(f"split '{split}' of '{splits}' names '{n}', which is not in '{folder}' or its grasps/")
         out.append(path)
     return out
+
+
+def _of_families(folder: Path, names: list[str], families) -> list[str]:
+    from graspapp.data.objects import PRIMITIVES
+    try:
+        category = {e["file"]: e["category"] for e in json.loads((folder / "manifest.json").read_text())}
+    except (OSError, KeyError, json.JSONDecodeError) as e:
+        raise InputError(f"families needs '{folder}/manifest.json' with each object's category ({e}); "
+                         "graspapp data generate writes it, or give a splits file instead") from None
+    wanted = set(families) - {"primitive"} | (set(PRIMITIVES) if "primitive" in families else set())
+    unknown = set(families) - {"primitive"} - set(category.values())
+    if unknown:
+        raise InputError(f"families {sorted(unknown)} are not in '{folder}' (it has {sorted(set(category.values()))}, "
+                         "or 'primitive')")
+    return [n for n in names if category.get(n, category.get(f"grasps/{n}")) in wanted]
 
 
 def _draw(idx: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -92,6 +111,7 @@ class GraspDataset:
     def __init__(self, folder: Path, split: str = "train", view: str = "full", num_points: int = 1024,
                  grasps_per_item: int = 100, positives_only: bool = True, augment: bool = True, seed: int = 0,
                  positive_fraction: float | None = None, rotation: str = "sphere", splits: Path | None = None,
+                 families: list[str] | tuple = (),
                  generated: dict | None = None, generated_fraction: float = 0.0, origin: float = 0.0):
         if view not in ("full", "single"):
             raise InputError(f"view must be 'full' or 'single', got '{view}'")
@@ -99,7 +119,10 @@ class GraspDataset:
             raise InputError(f"rotation must be 'sphere' or 'z', got '{rotation}'")
         self.rotation = rotation
         self.folder, self.view = Path(folder), view
-        self.files = files = split_files(self.folder, split, splits)
+        self.files = files = split_files(self.folder, split, splits, families)
+        if not files:
+            raise InputError(f"split '{split}' of '{self.folder}' has no objects{' of ' + ', '.join(families) if families else ''}; "
+                             "give a splits file or families that name some")
         self.records = [read_acronym(f) for f in files]
         self.meshes = [rec.load_mesh() for rec in self.records]
         if view == "single":

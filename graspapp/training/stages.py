@@ -70,6 +70,8 @@ class StageConfig:
 class TrainConfig:
     data: str = "~/.cache/graspapp/datasets/default-v3"
     splits: str = ""                # a splits JSON (default DATA/splits.json), e.g. ACRONYM's splits/mug.json
+    families: list[str] = field(default_factory=list)  # train on these categories of the split only; "primitive":
+                                    # the data engine's primitive families (the curriculum's first stage)
     view: str = "single"            # "single": rendered partial views (graspapp data render); "full": mesh surface
     num_points: int = 1024
     seed: int = 0
@@ -326,7 +328,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     if stage == "vae":
         ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                          splits=splits, origin=cfg.model.grasp_origin)
+                          splits=splits, families=cfg.families, origin=cfg.model.grasp_origin)
         meta["train_objects"] = len(ds)
         vae = GraspVAE(cfg.model)
         if cfg.vae_init:  # a warm start (docs/experiments.md 2026-12-21: fits new data that from scratch underfits)
@@ -363,7 +365,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
             cache = load_file(cache_path)
         else:
             ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                              rotation="z" if stage == "task" else "sphere", splits=splits, origin=mcfg.grasp_origin)
+                              rotation="z" if stage == "task" else "sphere", splits=splits, families=cfg.families, origin=mcfg.grasp_origin)
             cache = build_latent_cache(vae, ds, cfg.cache_clouds, sc.grasps_per_object, cfg.seed, device)
             save_file(cache, cache_path, metadata={"vae_sha256": vae_id})
         if stage == "task" and (cache["task"] < 0).any():
@@ -383,7 +385,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     from graspapp.robots import load_gripper
     ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                      positive_fraction=0.5, splits=splits)
+                      positive_fraction=0.5, splits=splits, families=cfg.families)
     meta["train_objects"] = len(ds)
     if cfg.generated_grasps > 0:
         ds.generated = build_generated(run, ds, cfg.generated_grasps, cfg.seed, cfg.threads)
