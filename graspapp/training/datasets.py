@@ -87,11 +87,12 @@ def _of_families(folder: Path, names: list[str], families) -> list[str]:
     except (OSError, KeyError, json.JSONDecodeError) as e:
         raise InputError(f"families needs '{folder}/manifest.json' with each object's category ({e}); "
                          "graspapp data generate writes it, or give a splits file instead") from None
-    wanted = set(families) - {"primitive"} | (set(PRIMITIVES) if "primitive" in families else set())
-    unknown = set(families) - {"primitive"} - set(category.values())
+    named = set(families) - {"primitive"}
+    unknown = named - set(category.values())
     if unknown:
         raise InputError(f"families {sorted(unknown)} are not in '{folder}' (it has {sorted(set(category.values()))}, "
                          "or 'primitive')")
+    wanted = named | (set(PRIMITIVES) if "primitive" in families else set())
     return [n for n in names if category.get(n, category.get(f"grasps/{n}")) in wanted]
 
 

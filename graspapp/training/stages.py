@@ -311,7 +311,8 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
     if cfg.view not in ("single", "full"):
         raise ConfigError(f"view must be 'single' or 'full', got '{cfg.view}'")
     data = Path(cfg.data).expanduser()
-    splits = Path(cfg.splits).expanduser() if cfg.splits else None
+    # which objects of the train split every stage reads
+    subset = dict(splits=Path(cfg.splits).expanduser() if cfg.splits else None, families=cfg.families)
     if cfg.view == "single" and not (data / "views").is_dir():
         raise InputError(f"'{data}' has no views/; run `graspapp data render {data}` first or set view = \"full\"")
     torch.set_num_threads(cfg.threads)
@@ -328,7 +329,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     if stage == "vae":
         ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                          splits=splits, families=cfg.families, origin=cfg.model.grasp_origin)
+                          **subset, origin=cfg.model.grasp_origin)
         meta["train_objects"] = len(ds)
         vae = GraspVAE(cfg.model)
         if cfg.vae_init:  # a warm start (docs/experiments.md 2026-12-21: fits new data that from scratch underfits)
@@ -365,7 +366,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
             cache = load_file(cache_path)
         else:
             ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                              rotation="z" if stage == "task" else "sphere", splits=splits, families=cfg.families, origin=mcfg.grasp_origin)
+                              rotation="z" if stage == "task" else "sphere", **subset, origin=mcfg.grasp_origin)
             cache = build_latent_cache(vae, ds, cfg.cache_clouds, sc.grasps_per_object, cfg.seed, device)
             save_file(cache, cache_path, metadata={"vae_sha256": vae_id})
         if stage == "task" and (cache["task"] < 0).any():
@@ -385,7 +386,7 @@ def train_stage(cfg: TrainConfig, stage: str, run: Path) -> dict:
 
     from graspapp.robots import load_gripper
     ds = GraspDataset(data, "train", cfg.view, cfg.num_points, sc.grasps_per_object, seed=cfg.seed,
-                      positive_fraction=0.5, splits=splits, families=cfg.families)
+                      positive_fraction=0.5, **subset)
     meta["train_objects"] = len(ds)
     if cfg.generated_grasps > 0:
         ds.generated = build_generated(run, ds, cfg.generated_grasps, cfg.seed, cfg.threads)
