@@ -167,3 +167,35 @@ def test_a_long_bar_is_turned_and_lowered_into_the_bin(pipe):
         R = pipe.kin.fk(q, pipe.robot.tool_frame)[:3, :3]
         overhang = np.max(np.ptp((local @ R.T)[:, :2], 0) - (hi - lo))
         assert overhang > 0.09 if carried is None else overhang < 0.035
+
+
+@pytest.mark.parametrize("robot", ["fr3", "ur10e"])
+def test_a_finger_that_would_close_into_the_support_is_refused(robot):
+    """A plate lying on the support, overhanging its edge, pinched at the edge with the
+    closing axis 45 deg from level: the lower finger, open, is clear of the support beside
+    it, but closing (inwards and up) drives it into the support's side, so the fingers
+    would stall there on nothing. The planner refuses the grasp. The same fingers placed at
+    an opening agree with a robot model whose fingers are locked at that opening."""
+    from graspapp.motion.collision import CollisionWorld
+    from graspapp.motion.kinematics import Kinematics
+
+    p = Pipeline(PipelineConfig(robot=robot, generator=PipelineConfig().generator.__class__(name="antipodal")))
+    p.add_workcell_boxes(workcell_boxes(p.robot.workcell))
+    wc = p.robot.workcell
+    top, edge = wc.support_size[2], wc.support_xy[0] + wc.support_size[0] / 2
+    plate = np.stack(np.meshgrid(np.linspace(-0.06, 0.02, 33), np.linspace(-0.05, 0.05, 21),
+                                 np.linspace(0.0, 0.01, 5)), -1).reshape(-1, 3) + [edge, wc.support_xy[1], top]
+    p.world.set_object(plate, top)
+    s = np.sqrt(0.5)
+    R = np.array([[-s, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, -s]])    # closing axis inwards and up
+    T = make_pose(R, np.array([edge, wc.support_xy[1], top + 0.005]) - R[:, 2] * p.gripper.grasp_depth)
+    assert p.world.tool_pose_valid(T, Mode.APPROACH)                  # open: clear
+    assert not p.world.tool_pose_valid(T, Mode.APPROACH, width=0.015)
+    assert p.planner._feasible_grasp_pose(T, plate) is None
+    p.world.clear_object()
+    locked = CollisionWorld(Kinematics(p.robot, finger_position=0.0075), support_margin=p.world.support_margin)
+    for box in workcell_boxes(wc):
+        locked.add_box(box.name, box.T_world_box, box.size, support=box.name == "support")
+    for dz in np.linspace(-0.04, 0.04, 17):
+        Tz = make_pose(R, T[:3, 3] + [0.0, 0.0, dz])
+        assert locked.tool_pose_valid(Tz, Mode.APPROACH) == p.world.tool_pose_valid(Tz, Mode.APPROACH, width=0.015)

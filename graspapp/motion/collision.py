@@ -82,6 +82,7 @@ class CollisionWorld:
             k in self._link_of[i] for k in ("hand", "gripper"))}
         self._obstacles: dict[str, int] = {}
         self._support: str | None = None
+        self._closing: dict[int, np.ndarray] | None = None
         self._build_self_pairs()
         self._data = None
 
@@ -191,17 +192,34 @@ class CollisionWorld:
             return self.margin
         return self.support_margin if a in self.finger_geoms or b in self.finger_geoms else self.margin
 
-    def tool_pose_valid(self, T_world_tool: np.ndarray, mode: Mode = Mode.TRANSIT) -> bool:
+    def _finger_closing(self) -> dict[int, np.ndarray]:
+        """Per finger geometry: how far it moves (in its joint's frame) per metre its finger
+        joint closes, read from a second model of the robot with the fingers locked elsewhere."""
+        if self._closing is None:
+            from graspapp.motion.kinematics import Kinematics
+
+            q = self.kin.finger_position
+            other = 0.0 if q > 0 else self.kin.robot.gripper.max_width / 2
+            shut = Kinematics(self.kin.robot, finger_position=other).geom_model.geometryObjects
+            self._closing = {i: (shut[i].placement.translation - self.geom.geometryObjects[i].placement.translation)
+                             / (q - other) for i in self.finger_geoms}
+        return self._closing
+
+    def tool_pose_valid(self, T_world_tool: np.ndarray, mode: Mode = Mode.TRANSIT, width: float | None = None) -> bool:
         """Whether the gripper (every geometry on the tool's joint: hand, fingers, camera)
         placed at T_world_tool is clear of the static obstacles, without any IK. A cheap
-        test that rejects most infeasible grasps before IK is tried."""
+        test that rejects most infeasible grasps before IK is tried. ``width`` (m): with the
+        fingers at that opening instead of the model's (the open width)."""
         frame = self.model.frames[self.kin.frame_id(self.kin.robot.tool_frame)]
         T_world_joint = T_world_tool @ np.linalg.inv(frame.placement.homogeneous)
+        closing = None if width is None else self._finger_closing()
         req, res = coal.CollisionRequest(), coal.CollisionResult()
         for gi, g in enumerate(self.geom.geometryObjects[:len(self._robot_geoms)]):
             if g.parentJoint != frame.parentJoint:
                 continue
             Tg = T_world_joint @ g.placement.homogeneous
+            if closing is not None and gi in closing:
+                Tg[:3, 3] += T_world_joint[:3, :3] @ closing[gi] * (self.kin.finger_position - width / 2)
             tg = coal.Transform3s(Tg[:3, :3].copy(), Tg[:3, 3].copy())
             for name, oid in self._obstacles.items():
                 obst = self.geom.geometryObjects[oid]

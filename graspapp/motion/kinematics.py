@@ -27,6 +27,7 @@ class Kinematics:
         full, geom = pin.buildModelsFromUrdf(str(robot.urdf_path), package_dirs=[str(package_share_dir())],
                                              geometry_types=[pin.GeometryType.COLLISION])
         finger = robot.gripper.max_width / 2 if finger_position is None else finger_position
+        self.finger_position = finger   # m each finger joint is locked at (half the opening)
         q_ref = pin.neutral(full)
         lock = []
         for name in robot.finger_joints:

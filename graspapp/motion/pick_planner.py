@@ -212,7 +212,8 @@ class PickPlanner:
 
     def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
         """The grasp, backed off along its approach axis by up to ``max_backoff`` if the
-        gripper would otherwise touch the workcell (fingertips into the support) and the
+        gripper, open or closed on the object, would otherwise touch the workcell (fingertips
+        into the support, or a finger closing into its side under an overhang) and the
         object still fills the finger pads there: across (``pads_covered``), from each pad's
         end over half the pad and 40 % of it (``pads_overlap``), or over ``backoff_overlap``
         where that is less; else None. The cap is for long pads (the UR10e gripper's 30 mm):
@@ -223,14 +224,17 @@ class PickPlanner:
         overlap = min(PAD_OVERLAP, cfg.backoff_overlap / g.pad_length)
         for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
             T = T_grasp @ make_pose(t=[0.0, 0.0, -back])
-            if back > 0:
-                local = points_in_grasp_frames(T[None], object_points)
-                _, closing = gripper_regions(local, g, g.max_width)
-                if not (pads_covered(local, closing, g, reach=cfg.backoff_overlap)
-                        & pads_overlap(local, closing, g, overlap))[0]:
-                    return None
+            local = points_in_grasp_frames(T[None], object_points)
+            _, closing = gripper_regions(local, g, g.max_width)
+            if back > 0 and not (pads_covered(local, closing, g, reach=cfg.backoff_overlap)
+                                 & pads_overlap(local, closing, g, overlap))[0]:
+                return None
+            # the fingers close to where the object between them stops them, centred on it
+            between = local[0, closing[0], 0]
+            shut = float(np.ptp(between)) if len(between) else 0.0
             T_pre = T @ make_pose(t=[0.0, 0.0, -cfg.pregrasp_offset])
-            if self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre):
+            if (self.world.tool_pose_valid(T, Mode.APPROACH) and self.world.tool_pose_valid(T_pre)
+                    and self.world.tool_pose_valid(T, Mode.APPROACH, width=shut)):
                 return T
         return None
 
