@@ -196,6 +196,10 @@ def test_a_finger_that_would_close_into_the_support_is_refused(robot):
     locked = CollisionWorld(Kinematics(p.robot, finger_position=0.0075), support_margin=p.world.support_margin)
     for box in workcell_boxes(wc):
         locked.add_box(box.name, box.T_world_box, box.size, support=box.name == "support")
+    seen = set()
     for dz in np.linspace(-0.04, 0.04, 17):
         Tz = make_pose(R, T[:3, 3] + [0.0, 0.0, dz])
-        assert locked.tool_pose_valid(Tz, Mode.APPROACH) == p.world.tool_pose_valid(Tz, Mode.APPROACH, width=0.015)
+        valid = locked.tool_pose_valid(Tz, Mode.APPROACH)
+        assert valid == p.world.tool_pose_valid(Tz, Mode.APPROACH, width=0.015), dz
+        seen.add(valid)
+    assert seen == {True, False}                                      # poses on both sides of the support's top

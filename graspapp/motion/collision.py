@@ -196,8 +196,6 @@ class CollisionWorld:
         """Per finger geometry: how far it moves (in its joint's frame) per metre its finger
         joint closes, read from a second model of the robot with the fingers locked elsewhere."""
         if self._closing is None:
-            from graspapp.motion.kinematics import Kinematics
-
             q = self.kin.finger_position
             other = 0.0 if q > 0 else self.kin.robot.gripper.max_width / 2
             shut = Kinematics(self.kin.robot, finger_position=other).geom_model.geometryObjects
