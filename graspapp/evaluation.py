@@ -359,6 +359,9 @@ def task_eval(data: Path, settings: EvalSettings, objects: int | None = None, pr
             "guidance": gens[TASKS[0]].guidance, "per_object": rows}
 
 
+LEVEL_TILT = 0.2   # labels-vs-picks: a grasp whose closing axis's world z component is within this is level
+
+
 def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, poses: int = 3, grasps: int = 40,
                     seed: int = 0, split: str = "test", progress=None) -> dict:
     """Do grasps the floating-gripper test labels positive hold when the arm executes them?
@@ -369,7 +372,9 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
     approach, close, lift, transfer, release). Reports the share of those picks that end in
     the bin, the failure reasons, and per object; and the same split into the grasps executed
     as labelled and those the planner backed off from the support (another grasp than the
-    labelled one)."""
+    labelled one), and into level and tilted grasps (``tilt``: the executed closing axis's
+    world z component, within ``LEVEL_TILT`` or beyond; a tilted axis puts one finger above
+    the object, which can press it into the support, and the floating test has none)."""
     from graspapp.config import from_dict
     from graspapp.execution.pick import execute_pick
     from graspapp.geometry.gripper import change_gripper
@@ -426,7 +431,8 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
                     # hit the support: then the arm executes another grasp than the labelled one
                     back = float(np.linalg.norm(out.plan.T_world_grasp[:3, 3] - world[out.plan.grasp_index, :3, 3]))
                     row["attempts"].append({"outcome": failed or "success", "grasp": int(pick[out.plan.grasp_index]),
-                                            "backoff_mm": round(back * 1000, 1)})
+                                            "backoff_mm": round(back * 1000, 1),
+                                            "tilt": round(abs(float(out.plan.T_world_grasp[2, 0])), 3)})
             finally:
                 cell.close()
         rows.append(row)
@@ -445,4 +451,6 @@ def labels_vs_picks(data: Path, robot: str = "fr3", objects: int | None = 8, pos
             "success_rate": overall["successes"] / len(executed) if executed else None,
             "as_labelled": share([a for a in executed if a["backoff_mm"] < 0.5]),
             "backed_off": share([a for a in executed if a["backoff_mm"] >= 0.5]),
+            "level": share([a for a in executed if a["tilt"] <= LEVEL_TILT]),
+            "tilted": share([a for a in executed if a["tilt"] > LEVEL_TILT]),
             "outcomes": dict(Counter(a["outcome"] for r in rows for a in r["attempts"])), "per_object": rows}

@@ -18,4 +18,7 @@ def test_labels_vs_picks_executes_positive_grasps(tmp_path):
                                   "slipped during lift", "dropped during transfer", "missed bin", "safety stop",
                                   "collision during execution"}
     assert s["as_labelled"]["executed"] + s["backed_off"]["executed"] == s["executed"]
+    assert s["level"]["executed"] + s["tilted"]["executed"] == s["executed"]
+    tilts = [a["tilt"] for r in s["per_object"] for a in r["attempts"] if "tilt" in a]
+    assert len(tilts) == s["executed"] and all(0 <= t <= 1 for t in tilts)
     json.dumps(s)

@@ -83,7 +83,7 @@ def run_labels_vs_picks(args) -> int:
     rate = f"{s['success_rate']:.1%}" if s["success_rate"] is not None else "-"
     print(f"{args.robot}: {s['successes']}/{s['executed']} executed positive grasps picked = {rate} [{lo:.0%}-{hi:.0%}]"
           f"; outcomes {s['outcomes']}")
-    for part in ("as_labelled", "backed_off"):
+    for part in ("as_labelled", "backed_off", "level", "tilted"):
         p = s[part]
         lo, hi = p["interval_95"]
         print(f"  {part.replace('_', ' ')}: {p['successes']}/{p['executed']} [{lo:.0%}-{hi:.0%}]")
