@@ -304,3 +304,76 @@ def test_more_batches_are_drawn_for_a_level_grasp():
         assert got.T_world_grasp[2, 0] == pytest.approx(expect_tilt)
         assert record["chosen_grasp"]["T_world_grasp"][2][0] == pytest.approx(expect_tilt, abs=1e-5)
         assert record["chosen_grasp"]["generator"] == "learned"
+
+
+def test_a_batch_that_keeps_few_grasps_is_pooled_with_the_fallbacks():
+    """A batch keeping fewer than generator.pool_below grasps has the fallback's batch of
+    the same seed, on the same perception, ranked among them: level groups first, then the
+    one ranker's scores; the record names the backend of the grasp planned. An unseeded
+    fallback is pooled once; 0 never pools."""
+    from types import SimpleNamespace
+
+    from graspapp.execution.pick import propose_and_plan
+    from graspapp.motion.pick_planner import PlanOutcome
+    from graspapp.pipeline import Pipeline, PipelineConfig, Proposal
+    from graspapp.types import GraspSet, StageResult
+
+    def grasps(n, score, x_z=0.0):
+        T = np.tile(np.eye(4), (n, 1, 1))
+        a = np.arcsin(x_z)
+        T[:, [0, 0, 2, 2], [0, 2, 0, 2]] = np.cos(a), -np.sin(a), np.sin(a), np.cos(a)
+        return GraspSet(T, np.full(n, 0.04), np.full(n, score), "world", "pinch_85")
+
+    pipe = Pipeline(PipelineConfig(robot="ur10e"))   # level groups (0.1, 0.2)
+    perception = SimpleNamespace()
+    extra = Proposal(perception, None, grasps(3, 0.9, 0.5), None, [StageResult("rank", "ok", 0.0)])
+    calls = []
+    pipe.propose = lambda obs, *, seed, fallback=False, perception=None: calls.append((seed, fallback, perception)) or extra
+    mine = Proposal(perception, None, grasps(2, 0.4), None, [StageResult("rank", "ok", 0.0)])
+    pooled, stages = pipe.pooled(None, mine, 7)
+    assert calls == [(7, True, perception)] and stages == extra.stages
+    assert list(pooled.sources) == ["graspldm"] * 2 + ["antipodal"] * 3    # level first, though scored lower
+    assert np.allclose(pooled.ranked.scores, [0.4, 0.4, 0.9, 0.9, 0.9]) and pooled.failed is None
+    none = Proposal(perception, None, GraspSet.empty("world", "pinch_85"), None,
+                    [StageResult("rank", "none above threshold", 0.0)])
+    pooled, _ = pipe.pooled(None, none, 7)
+    assert list(pooled.sources) == ["antipodal"] * 3 and pooled.failed is None
+
+    class FakePipe:   # batch k keeps kept[k] grasps; only a fallback grasp can be planned
+        def __init__(self, kept, pool_below, fallback_seeded=True):
+            self.cfg = SimpleNamespace(generator=SimpleNamespace(batches=3, name="learned", fallback="antipodal",
+                                                                 level_batches=0, pool_below=pool_below),
+                                       ranking=SimpleNamespace(level_first=()))
+            self.generator, self.fallback = SimpleNamespace(seeded=True), SimpleNamespace(seeded=fallback_seeded)
+            self.robot = SimpleNamespace(workcell=SimpleNamespace(place_position=np.zeros(3), support_top=0.0))
+            self.kept, self.log = kept, []
+
+        def propose(self, obs, *, seed, fallback=False):
+            self.log.append(("fallback" if fallback else "learned", seed))
+            g = grasps(self.kept.get(seed, 0), 0.5)
+            return Proposal(SimpleNamespace(), None, g, None, [StageResult("rank", "ok", 0.0)])
+
+        def pooled(self, obs, proposal, seed):
+            self.log.append(("pooled", seed))
+            both = grasps(len(proposal.ranked) + 1, 0.5)
+            return replace(proposal, ranked=both, sources=np.array(["learned"] * len(proposal.ranked) + ["antipodal"])), []
+
+        def plan(self, q, proposal, place, support, *, seed):
+            src = proposal.sources
+            if src is None or "antipodal" not in src:
+                return PlanOutcome(None, tried=1, failures={"no IK": 1})
+            return PlanOutcome(replace(plan(), grasp_index=int(np.flatnonzero(src == "antipodal")[0])), tried=1)
+
+    hw = fake()
+    for kept, pool_below, seeded, expect_log, used in (
+            ({0: 9}, 5, True, [("learned", 0), ("learned", 1), ("pooled", 1)], "antipodal"),
+            ({0: 2}, 5, True, [("learned", 0), ("pooled", 0)], "antipodal"),
+            ({0: 2}, 0, True, [("learned", 0), ("learned", 1), ("learned", 2), ("fallback", 0)], None),
+    ):
+        pipe, record = FakePipe(kept, pool_below, seeded), {}
+        _, got, failed = propose_and_plan(pipe, hw, None, seed=0, stages=[], record=record)
+        assert pipe.log == expect_log and record.get("chosen_grasp", {}).get("generator") == used
+    pipe = FakePipe({0: 2, 1: 2}, 5, fallback_seeded=False)
+    pipe.plan = lambda *a, **k: PlanOutcome(None, tried=1, failures={"no IK": 1})
+    propose_and_plan(pipe, hw, None, seed=0, stages=[], record={})
+    assert [e for e in pipe.log if e[0] == "pooled"] == [("pooled", 0)]
