@@ -29,7 +29,7 @@ from graspapp.motion.kinematics import Kinematics
 from graspapp.motion.pick_planner import PickPlanner, PlannerConfig, PlanOutcome
 from graspapp.perception import (PerceptionConfig, PerceptionResult, mirrored_far_side, observation_to_cloud,
                                  support_columns)
-from graspapp.ranking import FilterReport, filter_grasps, level_first, level_order, make_ranker
+from graspapp.ranking import FilterReport, filter_grasps, level_first, make_ranker
 from graspapp.ranking.rankers import REGISTRY as RANKERS, default_threshold
 from graspapp.registry import Registry
 from graspapp.robots import load_gripper, load_robot
@@ -53,10 +53,6 @@ class GeneratorConfig:
     # options from the same table); the trial record names the backend of the executed grasp.
     # "" (or the generator itself): none. `--generator` on the command line clears it.
     fallback: str = "antipodal"
-    # when a pick's batch keeps fewer than this many grasps after ranking (a shape the
-    # generator proposes little for), the fallback's batch of the same seed is ranked among
-    # them and the planner takes the two as one; 0: never
-    pool_below: int = 0
 
     def __post_init__(self):
         if not 1 <= self.num_grasps <= 10_000:
@@ -65,8 +61,6 @@ class GeneratorConfig:
             raise ConfigError(f"generator.batches must be 1-100, got {self.batches}")
         if not 0 <= self.level_batches <= 100:
             raise ConfigError(f"generator.level_batches must be 0-100, got {self.level_batches}")
-        if not 0 <= self.pool_below <= 10_000:
-            raise ConfigError(f"generator.pool_below must be 0-10000, got {self.pool_below}")
 
     @property
     def fallback_backend(self) -> str | None:
@@ -155,7 +149,6 @@ class Proposal:
     filters: FilterReport | None
     stages: list[StageResult]
     hidden: np.ndarray | None = None  # (M, 3) world: where the object is assumed though unseen (support_columns)
-    sources: np.ndarray | None = None  # (len(ranked),) the backend that proposed each ranked grasp, when pooled
 
     @property
     def object_points(self) -> np.ndarray:
@@ -164,8 +157,6 @@ class Proposal:
 
     @property
     def failed(self) -> str | None:
-        if self.ranked is not None and len(self.ranked):   # a pooled batch may hold one that failed alone
-            return None
         return next((s.status for s in self.stages if not s.ok), None)
 
 
@@ -229,27 +220,21 @@ class Pipeline:
 
     # -- perception, generation, ranking ------------------------------------------------
     def propose(self, obs: Observation, *, seed: int, robot_frame: bool = True,
-                num_grasps: int | None = None, fallback: bool = False,
-                perception: PerceptionResult | None = None) -> Proposal:
+                num_grasps: int | None = None, fallback: bool = False) -> Proposal:
         """Perception, generation, ranking. ``robot_frame`` False: the observation's world
         frame is not the robot base (no camera pose known), so reach, table height and
         the approach-from-below filters are skipped. ``num_grasps``: instead of the config's.
-        ``fallback``: the fallback generator's grasps instead (``generator.fallback``).
-        ``perception``: this observation's, already made (no perceive stage)."""
+        ``fallback``: the fallback generator's grasps instead (``generator.fallback``)."""
         if fallback and self.fallback is None:
             raise ConfigError("no fallback generator is configured (generator.fallback)")
         stages: list[StageResult] = []
         t = time.perf_counter()
-        if perception is not None:
-            perc = perception
-        else:
-            try:
-                perc = observation_to_cloud(obs, self.cfg.perception)
-            except InputError as e:
-                stages.append(StageResult("perceive", "object not visible", time.perf_counter() - t,
-                                          {"error": str(e)}))
-                return Proposal(None, None, None, None, stages)
-            stages.append(StageResult("perceive", "ok", time.perf_counter() - t, {"points": len(perc.cloud_cam)}))
+        try:
+            perc = observation_to_cloud(obs, self.cfg.perception)
+        except InputError as e:
+            stages.append(StageResult("perceive", "object not visible", time.perf_counter() - t, {"error": str(e)}))
+            return Proposal(None, None, None, None, stages)
+        stages.append(StageResult("perceive", "ok", time.perf_counter() - t, {"points": len(perc.cloud_cam)}))
 
         t = time.perf_counter()
         generator = self.fallback if fallback else self.generator
@@ -273,22 +258,6 @@ class Pipeline:
         stages.append(StageResult("rank", status, time.perf_counter() - t,
                                   {"kept": len(ranked), **asdict(report)}))
         return Proposal(perc, generated, ranked, report, stages, hidden)
-
-    def pooled(self, obs: Observation, proposal: Proposal, seed: int) -> tuple[Proposal, list[StageResult]]:
-        """``proposal`` (the generator's batch) with the fallback's batch of ``seed``, made on
-        the same perception, ranked among its grasps (level groups, then score: one ranker
-        scored both); ``sources`` names each grasp's backend. Returns it and the fallback's
-        own stages."""
-        extra = self.propose(obs, seed=seed, fallback=True, perception=proposal.perception)
-        if extra.ranked is None or not len(extra.ranked):
-            return proposal, extra.stages
-        mine = proposal.ranked if proposal.ranked is not None else GraspSet.empty("world", self.gripper.name)
-        both = GraspSet(np.r_[mine.poses, extra.ranked.poses], np.r_[mine.widths, extra.ranked.widths],
-                        np.r_[mine.scores, extra.ranked.scores], "world", self.gripper.name)
-        names = np.array([self.cfg.generator.name] * len(mine) + [self.cfg.generator.fallback] * len(extra.ranked))
-        order = level_order(both, self.cfg.ranking.level_first)
-        return replace(proposal, ranked=both.select(order), sources=names[order],
-                       stages=proposal.stages + extra.stages), extra.stages
 
     def to_world(self, grasps: GraspSet, T_world_cam: np.ndarray) -> GraspSet:
         """Generator output (camera or world frame, any registered gripper) -> world frame,

@@ -89,10 +89,7 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
     """Perceive, generate, rank, then plan from the joints read now; while none of a
     batch's grasps can be planned, again with the generator's next seed, up to
     ``generator.batches`` batches (one for generators whose grasps do not depend on the
-    seed), then one batch of the fallback generator if there is one. A batch that keeps
-    fewer than ``generator.pool_below`` grasps after ranking has the fallback's batch of its
-    seed ranked among them (``Pipeline.pooled``; once, for a fallback whose grasps do not
-    depend on the seed). When the planned grasp
+    seed), then one batch of the fallback generator if there is one. When the planned grasp
     lies outside the first of the level groups (``ranking.level_first``), up to
     ``generator.level_batches`` more of the generator's batches are drawn (within
     ``generator.batches``) for a more level one; the most level plan is kept, the earliest
@@ -113,11 +110,6 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
         plan = None
         proposal = pipe.propose(obs, seed=batch_seed, fallback=fallback)
         stages.extend(proposal.stages)
-        kept = 0 if proposal.ranked is None else len(proposal.ranked)
-        if (not fallback and pipe.fallback is not None and proposal.perception is not None and kept < cfg.pool_below
-                and (pipe.fallback.seeded or drawn == 1)):
-            proposal, extra = pipe.pooled(obs, proposal, batch_seed)
-            stages.extend(extra)
         failed = proposal.failed
         if not failed:
             t = time.perf_counter()
@@ -150,8 +142,7 @@ def propose_and_plan(pipe, hw: RobotHardware, obs: Observation, *, seed: int, st
     record["chosen_grasp"] = {"rank": plan.grasp_index, "score": round(float(ranked.scores[plan.grasp_index]), 4),
                               "width": round(plan.width, 4), "T_world_grasp": np.round(plan.T_world_grasp, 5).tolist(),
                               "frame": "world", "convention": "acronym",
-                              "generator": (proposal.sources[plan.grasp_index] if proposal.sources is not None
-                                            else cfg.fallback if fallback else cfg.name)}
+                              "generator": cfg.fallback if fallback else cfg.name}
     return proposal, plan, None
 
 

@@ -84,12 +84,7 @@ def level_first(grasps: GraspSet, tiers) -> GraspSet:
     it), and with the pads' friction the object jams (the fingers stall with one of them on
     the object). Tiers rather than one cut: the most level grasps first, without letting the
     best-scored steep ones jump the ones barely over the cut."""
-    return grasps.select(level_order(grasps, tiers))
-
-
-def level_order(grasps: GraspSet, tiers) -> np.ndarray:
-    """The indices that put ``grasps`` in ``level_first``'s order."""
-    return np.lexsort((-grasps.scores, level_groups(grasps.poses, tiers)))
+    return grasps.select(np.lexsort((-grasps.scores, level_groups(grasps.poses, tiers))))
 
 
 def level_groups(poses: np.ndarray, tiers) -> np.ndarray:
