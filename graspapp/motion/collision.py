@@ -148,6 +148,12 @@ class CollisionWorld:
         self._remove(_ATTACHED)
         self._remove(_OBJECT)
 
+    def set_support_margin(self, margin: float) -> None:
+        """The fingers' clearance from the support in APPROACH and CARRY from now on (m)."""
+        if margin != self.support_margin:
+            self.support_margin = margin
+            self._data = None
+
     def _remove(self, name: str) -> None:
         if name in self._obstacles:
             self.geom.removeGeometryObject(name)

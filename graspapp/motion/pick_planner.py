@@ -53,6 +53,9 @@ class PlannerConfig:
     backoff_overlap: float = 0.01   # m: the most of each finger pad a grasp backed off must still cover
     support_margin: float = 0.005   # m the fingers keep from the support on the approach and while
                                     # carrying (every other pair keeps the collision world's 5 mm)
+    flat_margin: float | None = None  # m instead, for an object too low to cover the pads as a backed-off
+                                    # grasp must (its top under support_margin plus that cover), which is then
+                                    # not asked along the pads; None: off
     speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
                                     # of the limits (graspapp pick: 0.1 on a real arm)
 
@@ -62,6 +65,9 @@ class PlannerConfig:
             raise ConfigError(f"planner.speed must be in (0, 1] (a fraction of the joint limits), got {self.speed}")
         if not 0.0 <= self.support_margin <= 0.05:
             raise ConfigError(f"planner.support_margin is metres from the support, 0 to 0.05, got {self.support_margin}")
+        if self.flat_margin is not None and not 0.0 <= self.flat_margin <= self.support_margin:
+            raise ConfigError(f"planner.flat_margin is metres from the support, 0 to planner.support_margin "
+                              f"({self.support_margin}), got {self.flat_margin}")
 
 
 @dataclass(frozen=True)
@@ -99,6 +105,7 @@ class PickPlanner:
     def __init__(self, kin: Kinematics, world: CollisionWorld, cfg: PlannerConfig = PlannerConfig()):
         self.kin, self.world, self.cfg = kin, world, cfg
         self.robot = kin.robot
+        self._flat = False   # this plan's object is flat (flat_object)
         r = self.robot
         self.vmax = r.velocity_limits * min(r.velocity_scale, cfg.speed)
         self.amax = r.acceleration_limits * min(r.acceleration_scale, cfg.speed)
@@ -210,6 +217,17 @@ class PickPlanner:
                 best, best_key = q, key
         return best
 
+    def flat_object(self, object_points: np.ndarray, support_z: float) -> bool:
+        """Whether ``flat_margin`` applies: the object's top (world z of ``object_points``)
+        lies less than ``support_margin`` plus the pad cover a backed-off grasp must keep
+        (``backoff_overlap``, at most half the pad) above the support, so that no grasp
+        could keep both. Its fingertips then keep ``flat_margin`` from the support, and a
+        grasp backed off covers the pads as far as the object's height leaves: the pads
+        must still hold it across, not along (``pads_covered``)."""
+        cfg = self.cfg
+        cover = min(cfg.backoff_overlap, self.robot.gripper.pad_length / 2)
+        return cfg.flat_margin is not None and float(np.max(object_points[:, 2])) - support_z < cfg.support_margin + cover
+
     def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
         """The grasp, backed off along its approach axis by up to ``max_backoff`` if the
         gripper, open or closed on the object, would otherwise touch the workcell (fingertips
@@ -221,12 +239,13 @@ class PickPlanner:
         support (the Franka hand's 18 mm pads are under it)."""
         cfg = self.cfg
         g = self.robot.gripper
-        overlap = min(PAD_OVERLAP, cfg.backoff_overlap / g.pad_length)
+        cover = 0.0 if self._flat else cfg.backoff_overlap
+        overlap = min(PAD_OVERLAP, cover / g.pad_length)
         for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
             T = T_grasp @ make_pose(t=[0.0, 0.0, -back])
             local = points_in_grasp_frames(T[None], object_points)
             _, closing = gripper_regions(local, g, g.max_width)
-            if back > 0 and not (pads_covered(local, closing, g, reach=cfg.backoff_overlap)
+            if back > 0 and not (pads_covered(local, closing, g, reach=cover)
                                  & pads_overlap(local, closing, g, overlap))[0]:
                 return None
             # the fingers close to where the object between them stops them, centred on it
@@ -248,6 +267,8 @@ class PickPlanner:
         rng = np.random.default_rng(seed)
         out = PlanOutcome(plan=None)
         self.world.detach_object()
+        self._flat = self.flat_object(object_points, support_z)
+        self.world.set_support_margin(cfg.flat_margin if self._flat else cfg.support_margin)
         carried = extrude_down(np.asarray(object_points, float), support_z)   # the object down to the support
         self.world.set_object(carried)
         for i in range(min(len(grasps), cfg.max_grasps)):
