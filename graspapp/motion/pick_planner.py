@@ -54,8 +54,9 @@ class PlannerConfig:
     support_margin: float = 0.005   # m the fingers keep from the support on the approach and while
                                     # carrying (every other pair keeps the collision world's 5 mm)
     flat_margin: float | None = None  # m instead, for an object too low to cover the pads as a backed-off
-                                    # grasp must (its top under support_margin plus that cover), which is then
-                                    # not asked along the pads; None: off
+                                    # grasp must (its top under support_margin plus that cover); None: off
+    flat_cover: float = 0.005       # m of each pad a grasp on such a flat object must cover instead (backed off
+                                    # in 1 mm steps)
     speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
                                     # of the limits (graspapp pick: 0.1 on a real arm)
 
@@ -222,11 +223,16 @@ class PickPlanner:
         lies less than ``support_margin`` plus the pad cover a backed-off grasp must keep
         (``backoff_overlap``, at most half the pad) above the support, so that no grasp
         could keep both. Its fingertips then keep ``flat_margin`` from the support, and a
-        grasp backed off covers the pads as far as the object's height leaves: the pads
-        must still hold it across, not along (``pads_covered``)."""
+        grasp is backed off in 1 mm steps until it clears the support, each pad covered over
+        ``flat_cover`` at least."""
         cfg = self.cfg
         cover = min(cfg.backoff_overlap, self.robot.gripper.pad_length / 2)
         return cfg.flat_margin is not None and float(np.max(object_points[:, 2])) - support_z < cfg.support_margin + cover
+
+    def set_object_height(self, object_points: np.ndarray, support_z: float) -> None:
+        """The fingers' margin from the support and the backoff rule for this object (``flat_object``)."""
+        self._flat = self.flat_object(object_points, support_z)
+        self.world.set_support_margin(self.cfg.flat_margin if self._flat else self.cfg.support_margin)
 
     def _feasible_grasp_pose(self, T_grasp: np.ndarray, object_points: np.ndarray) -> np.ndarray | None:
         """The grasp, backed off along its approach axis by up to ``max_backoff`` if the
@@ -239,9 +245,9 @@ class PickPlanner:
         support (the Franka hand's 18 mm pads are under it)."""
         cfg = self.cfg
         g = self.robot.gripper
-        cover = 0.0 if self._flat else cfg.backoff_overlap
+        cover = cfg.flat_cover if self._flat else cfg.backoff_overlap
         overlap = min(PAD_OVERLAP, cover / g.pad_length)
-        for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.005):
+        for back in np.arange(0.0, cfg.max_backoff + 1e-9, 0.001 if self._flat else 0.005):
             T = T_grasp @ make_pose(t=[0.0, 0.0, -back])
             local = points_in_grasp_frames(T[None], object_points)
             _, closing = gripper_regions(local, g, g.max_width)
@@ -267,8 +273,7 @@ class PickPlanner:
         rng = np.random.default_rng(seed)
         out = PlanOutcome(plan=None)
         self.world.detach_object()
-        self._flat = self.flat_object(object_points, support_z)
-        self.world.set_support_margin(cfg.flat_margin if self._flat else cfg.support_margin)
+        self.set_object_height(object_points, support_z)
         carried = extrude_down(np.asarray(object_points, float), support_z)   # the object down to the support
         self.world.set_object(carried)
         for i in range(min(len(grasps), cfg.max_grasps)):
