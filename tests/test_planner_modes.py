@@ -102,22 +102,24 @@ def test_a_bar_lying_flat_is_grasped_by_the_ends_of_long_pads():
 
 
 def test_a_flat_object_is_grasped_with_the_fingertips_near_the_support():
-    """A bar 8.5 mm high (a pair of scissors, a wrench lying flat) cannot cover the pads once
-    the fingertips keep support_margin (5 mm) off the support: refused. With
-    ``planner.flat_margin`` (1 mm) the fingertips come down to 1 mm and the pads need only
-    hold it across; an 18 mm bar is not flat and keeps the 5 mm rule."""
+    """A bar 8.5 mm high (a pair of scissors lying flat) cannot cover the pads once the
+    fingertips keep support_margin (5 mm) off the support: refused. With
+    ``planner.flat_objects`` (on by default) the grasp is backed off in 1 mm steps to 1-2 mm above the
+    support, where the bar covers the pads over ``flat_cover`` (5 mm); a 4.5 mm bar (a
+    wrench's shaft) cannot and is refused either way; an 18 mm bar is not flat and keeps
+    the 5 mm rule."""
     from graspapp.motion.pick_planner import PlannerConfig
-    for flat_margin, expect in ((None, None), (0.001, (0.001, 0.005))):
+    for flat, expect in ((False, None), (True, (0.001, 0.005))):
         ur = Pipeline(PipelineConfig(robot="ur10e", generator=PipelineConfig().generator.__class__(name="antipodal"),
-                                     planner=PlannerConfig(flat_margin=flat_margin)))
+                                     planner=PlannerConfig(flat_objects=flat)))
         ur.add_workcell_boxes(workcell_boxes(ur.robot.workcell))
         top, g = ur.robot.workcell.support_size[2], ur.gripper
-        for height in (0.0085, 0.018):
+        for height in (0.0085, 0.0045, 0.018):
             grid = np.stack(np.meshgrid(np.linspace(-0.009, 0.009, 10), np.linspace(-0.04, 0.04, 30),
                                         np.linspace(0.0, height, 10)), -1).reshape(-1, 3)
             pts = grid + np.r_[ur.robot.workcell.support_xy, top]
             ur.planner.set_object_height(pts, top)
-            assert ur.planner.flat_object(pts, top) == (flat_margin is not None and height < 0.01)
+            assert ur.planner.flat_object(pts, top) == (flat and height < 0.01)
             ur.world.set_object(pts, top)
             # from above, closing across the bar, the fingertips 3.5 mm into the support (backed off in 5 mm steps)
             T = make_pose(np.diag([1.0, -1.0, -1.0]), np.r_[ur.robot.workcell.support_xy, top - 0.0035 + g.finger_tip_z])
@@ -125,10 +127,10 @@ def test_a_flat_object_is_grasped_with_the_fingertips_near_the_support():
             tip = None if backed is None else backed[2, 3] - g.finger_tip_z - top
             if height > 0.01:   # as the 5 mm rule has it, either way
                 assert tip is not None and 0.005 < tip < height - ur.planner.cfg.backoff_overlap
-            elif expect is None:
+            elif expect is None or height < 0.005:
                 assert tip is None
             else:
-                assert expect[0] < tip < expect[1]
+                assert expect[0] < tip < expect[1] and tip <= height - ur.planner.cfg.flat_cover
             ur.world.clear_object()
 
 

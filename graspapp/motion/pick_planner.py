@@ -53,10 +53,10 @@ class PlannerConfig:
     backoff_overlap: float = 0.01   # m: the most of each finger pad a grasp backed off must still cover
     support_margin: float = 0.005   # m the fingers keep from the support on the approach and while
                                     # carrying (every other pair keeps the collision world's 5 mm)
-    flat_margin: float | None = None  # m instead, for an object too low to cover the pads as a backed-off
-                                    # grasp must (its top under support_margin plus that cover); None: off
-    flat_cover: float = 0.005       # m of each pad a grasp on such a flat object must cover instead (backed off
-                                    # in 1 mm steps)
+    flat_objects: bool = True       # an object too low to cover the pads as a backed-off grasp must, with the
+                                    # fingertips support_margin up (its top under support_margin plus that cover):
+    flat_margin: float = 0.001      # m the fingers keep from the support instead,
+    flat_cover: float = 0.005       # m of each pad a grasp on it must cover instead, backed off in 1 mm steps
     speed: float = 1.0              # cap on the robot file's velocity and acceleration scales, as a fraction
                                     # of the limits (graspapp pick: 0.1 on a real arm)
 
@@ -66,7 +66,7 @@ class PlannerConfig:
             raise ConfigError(f"planner.speed must be in (0, 1] (a fraction of the joint limits), got {self.speed}")
         if not 0.0 <= self.support_margin <= 0.05:
             raise ConfigError(f"planner.support_margin is metres from the support, 0 to 0.05, got {self.support_margin}")
-        if self.flat_margin is not None and not 0.0 <= self.flat_margin <= self.support_margin:
+        if not 0.0 <= self.flat_margin <= self.support_margin:
             raise ConfigError(f"planner.flat_margin is metres from the support, 0 to planner.support_margin "
                               f"({self.support_margin}), got {self.flat_margin}")
 
@@ -219,7 +219,7 @@ class PickPlanner:
         return best
 
     def flat_object(self, object_points: np.ndarray, support_z: float) -> bool:
-        """Whether ``flat_margin`` applies: the object's top (world z of ``object_points``)
+        """Whether ``flat_objects`` applies: the object's top (world z of ``object_points``)
         lies less than ``support_margin`` plus the pad cover a backed-off grasp must keep
         (``backoff_overlap``, at most half the pad) above the support, so that no grasp
         could keep both. Its fingertips then keep ``flat_margin`` from the support, and a
@@ -227,7 +227,7 @@ class PickPlanner:
         ``flat_cover`` at least."""
         cfg = self.cfg
         cover = min(cfg.backoff_overlap, self.robot.gripper.pad_length / 2)
-        return cfg.flat_margin is not None and float(np.max(object_points[:, 2])) - support_z < cfg.support_margin + cover
+        return cfg.flat_objects and float(np.max(object_points[:, 2])) - support_z < cfg.support_margin + cover
 
     def set_object_height(self, object_points: np.ndarray, support_z: float) -> None:
         """The fingers' margin from the support and the backoff rule for this object (``flat_object``)."""
