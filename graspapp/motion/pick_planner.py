@@ -66,6 +66,8 @@ class PlannerConfig:
             raise ConfigError(f"planner.speed must be in (0, 1] (a fraction of the joint limits), got {self.speed}")
         if not 0.0 <= self.support_margin <= 0.05:
             raise ConfigError(f"planner.support_margin is metres from the support, 0 to 0.05, got {self.support_margin}")
+        if not 0.0 < self.flat_cover <= 0.05:
+            raise ConfigError(f"planner.flat_cover is metres of each pad, above 0 and at most 0.05, got {self.flat_cover}")
         if not 0.0 <= self.flat_margin <= self.support_margin:
             raise ConfigError(f"planner.flat_margin is metres from the support, 0 to planner.support_margin "
                               f"({self.support_margin}), got {self.flat_margin}")
@@ -222,9 +224,8 @@ class PickPlanner:
         """Whether ``flat_objects`` applies: the object's top (world z of ``object_points``)
         lies less than ``support_margin`` plus the pad cover a backed-off grasp must keep
         (``backoff_overlap``, at most half the pad) above the support, so that no grasp
-        could keep both. Its fingertips then keep ``flat_margin`` from the support, and a
-        grasp is backed off in 1 mm steps until it clears the support, each pad covered over
-        ``flat_cover`` at least."""
+        could keep both. Its fingertips then keep ``flat_margin`` from the support
+        (``set_object_height``), and ``_feasible_grasp_pose`` asks ``flat_cover`` of each pad."""
         cfg = self.cfg
         cover = min(cfg.backoff_overlap, self.robot.gripper.pad_length / 2)
         return cfg.flat_objects and float(np.max(object_points[:, 2])) - support_z < cfg.support_margin + cover
@@ -242,7 +243,8 @@ class PickPlanner:
         end over half the pad and 40 % of it (``pads_overlap``), or over ``backoff_overlap``
         where that is less; else None. The cap is for long pads (the UR10e gripper's 30 mm):
         an object lying flat no longer fills half of one once the fingertips clear the
-        support (the Franka hand's 18 mm pads are under it)."""
+        support (the Franka hand's 18 mm pads are under it). On a flat object
+        (``flat_object``): over ``flat_cover``, in 1 mm steps."""
         cfg = self.cfg
         g = self.robot.gripper
         cover = cfg.flat_cover if self._flat else cfg.backoff_overlap
