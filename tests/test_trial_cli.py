@@ -165,3 +165,16 @@ def test_cli_grasp_bad_inputs(capture, tmp_path):
     r = graspapp("grasp", "--depth", depth, "--mask", small, "--intrinsics", K, "--out", tmp_path / "o.npz")
     assert r.returncode == 2 and "does not match depth shape" in r.stderr
     assert not (tmp_path / "o.npz").exists()
+
+
+def test_runs_started_in_the_same_second_get_their_own_folders(tmp_path, monkeypatch):
+    """Two commands started together (e.g. one per robot) must not write into one folder."""
+    import time
+
+    from graspapp.cli.common import new_run_dir
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(time, "strftime", lambda fmt: fmt.replace("%Y%m%d-%H%M%S", "20261224-214209"))
+    made = [new_run_dir("eval-labels-vs-picks") for _ in range(3)]
+    assert [p.name for p in made] == ["eval-labels-vs-picks-20261224-214209", "eval-labels-vs-picks-20261224-214209-2",
+                                      "eval-labels-vs-picks-20261224-214209-3"]
+    assert all((tmp_path / p).is_dir() and p.parent.name == "out" for p in made)

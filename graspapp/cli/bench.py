@@ -31,7 +31,8 @@ from pathlib import Path
 
 import numpy as np
 
-from graspapp.cli.common import Progress, StolenTime, add_config_args, add_test_settings_arg, pipeline_config, test_settings
+from graspapp.cli.common import (Progress, StolenTime, add_config_args, add_test_settings_arg, new_run_dir,
+                                 pipeline_config, test_settings)
 
 STAGES = ("perceive", "generate", "rank", "plan")
 
@@ -104,7 +105,7 @@ def run_pipeline(args) -> int:
             print(f"{k:22s} {row['n']:4d} {row['median_s'] * 1000:10.1f} {row['p90_s'] * 1000:10.1f}")
     stolen = steal.share()
     print(StolenTime.line(stolen))
-    out = args.out or Path("out") / time.strftime("bench-pipeline-%Y%m%d-%H%M%S")
+    out = args.out or new_run_dir("bench-pipeline")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"robot": cfg.robot, "generator": cfg.generator.name,
                                                   "ranker": cfg.ranking.name, "stages": rows,
@@ -161,7 +162,7 @@ def run_sampling(args) -> int:
               f"{row['100_s']:10.3f}s {row['1000_s']:11.3f}s {sc:>8s}")
     stolen = steal.share()
     print(StolenTime.line(stolen))
-    out = args.out or Path("out") / time.strftime("bench-sampling-%Y%m%d-%H%M%S")
+    out = args.out or new_run_dir("bench-sampling")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.json").write_text(json.dumps({"weights": args.weights, "threads": args.threads,
                                                   "repeats": args.repeats, "samplers": rows,
@@ -272,7 +273,7 @@ def run_data(args) -> int:
     from graspapp.data.generate import DataPreset, object_plan, timed_worker, worker_pool
 
     test = test_settings(args)
-    out = args.out or Path("out") / time.strftime("bench-data-%Y%m%d-%H%M%S")
+    out = args.out or new_run_dir("bench-data")
     families = tuple(args.families.split(","))
     with worker_pool(args.workers) as pool:
         for phase, n in (("warm-up", 20), ("timed", args.candidates)):

@@ -13,6 +13,21 @@ from graspapp.robots import configs_dir
 DEFAULT_CONFIG = configs_dir() / "pipeline.toml"
 
 
+def new_run_dir(prefix: str) -> Path:
+    """``out/<prefix>-<date>-<time>``, made now; with -2, -3, ... when a run started in the
+    same second has it (two commands started together must not share a folder)."""
+    base = Path("out") / time.strftime(f"{prefix}-%Y%m%d-%H%M%S")
+    base.parent.mkdir(parents=True, exist_ok=True)
+    k = 1
+    while True:
+        path = base if k == 1 else base.with_name(f"{base.name}-{k}")
+        try:
+            path.mkdir()
+            return path
+        except FileExistsError:
+            k += 1
+
+
 def add_config_args(p) -> None:
     p.add_argument("--config", type=Path, default=None,
                    help=f"pipeline config TOML (default: {DEFAULT_CONFIG.name} when present)")

@@ -13,8 +13,9 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 from pathlib import Path
+
+from graspapp.cli.common import new_run_dir
 
 DEFAULT_SPECS = "graspldm:ddim,graspldm:ddpm,graspldm:dpmsolver++,graspvae,antipodal"
 
@@ -71,7 +72,7 @@ def add_parser(sub) -> None:
 def run_labels_vs_picks(args) -> int:
     from graspapp.evaluation import labels_vs_picks
 
-    out = args.out or Path("out") / time.strftime("eval-labels-vs-picks-%Y%m%d-%H%M%S")
+    out = args.out or new_run_dir("eval-labels-vs-picks")
     out.mkdir(parents=True, exist_ok=True)
 
     def progress(k, n, row):
@@ -101,7 +102,7 @@ def run(args) -> int:
                       ranker="" if getattr(args, "no_rank", False) else getattr(args, "ranker", "analytic"),
                       seed=args.seed, split=args.split, splits=args.splits,
                       guidance=getattr(args, "guidance", None))
-    out = args.out or Path("out") / time.strftime(f"eval-{args.eval}-%Y%m%d-%H%M%S")
+    out = args.out or new_run_dir(f"eval-{args.eval}")
     out.mkdir(parents=True, exist_ok=True)
 
     def progress(k, n, row):

@@ -19,10 +19,9 @@ the limits); the safety layer refuses anything faster before it moves.
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
-from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline_config
+from graspapp.cli.common import Progress, add_config_args, config_toml, new_run_dir, pipeline_config
 from graspapp.errors import InputError
 from graspapp.hardware.safety import REAL_HARDWARE_SPEED
 
@@ -123,7 +122,7 @@ def run(args) -> int:
     boxes = workcell_boxes(robot.workcell)
     pipe.add_workcell_boxes(boxes)
     safety = SafetyLimits.for_robot(robot, pipe.kin, boxes=boxes, speed=args.speed)
-    out = args.out or Path("out") / time.strftime("pick-%Y%m%d-%H%M%S")
+    out = args.out or new_run_dir("pick")
     pipe.warm_up()  # the model's first call (seconds) before the robot waits on it
     hw = make_hardware(args, robot, safety)
     log = RunLog(out, result_config(cfg) | {"hardware": type(hw).__name__, "dry_run": args.dry_run}, config_toml(cfg))

@@ -9,10 +9,9 @@ ranked grasps and the chosen one; the scene at the end) and each trial's scene r
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
-from graspapp.cli.common import Progress, add_config_args, config_toml, pipeline_config
+from graspapp.cli.common import Progress, add_config_args, config_toml, new_run_dir, pipeline_config
 from graspapp.cli.view import add_view_args, hold, open_viewer
 from graspapp.config import to_dict
 from graspapp.data.acronym import acronym_object
@@ -91,7 +90,7 @@ def run(args) -> int:
         raise InputError(f"--trials must be >= 1, got {args.trials}")
     objects = expand_objects(args.objects or DEFAULT_OBJECTS)
     pipe = Pipeline(cfg)
-    out = args.out or Path("out") / time.strftime("trial-%Y%m%d-%H%M%S")
+    out = args.out or new_run_dir("trial")
     log = RunLog(out, result_config(cfg), config_toml(cfg))
     jobs = [(o, args.seed + k) for o in objects for k in range(args.trials)]
     progress = Progress(len(jobs), "trial")
