@@ -8,6 +8,7 @@ import pytest
 
 from graspapp.geometry.se3 import make_pose, rot_z
 from graspapp.motion.collision import Mode
+from graspapp.motion.pick_planner import PlannerConfig
 from graspapp.pipeline import Pipeline, PipelineConfig
 from graspapp.robots import workcell_boxes
 from graspapp.types import GraspSet
@@ -108,7 +109,6 @@ def test_a_flat_object_is_grasped_with_the_fingertips_near_the_support():
     support, where the bar covers the pads over ``flat_cover`` (5 mm); a 4.5 mm bar (a
     wrench's shaft) cannot and is refused either way; an 18 mm bar is not flat and keeps
     the 5 mm rule."""
-    from graspapp.motion.pick_planner import PlannerConfig
     for flat, expect in ((False, None), (True, (0.001, 0.005))):
         ur = Pipeline(PipelineConfig(robot="ur10e", generator=PipelineConfig().generator.__class__(name="antipodal"),
                                      planner=PlannerConfig(flat_objects=flat)))
@@ -121,7 +121,8 @@ def test_a_flat_object_is_grasped_with_the_fingertips_near_the_support():
             ur.planner.set_object_height(pts, top)
             assert ur.planner.flat_object(pts, top) == (flat and height < 0.01)
             ur.world.set_object(pts, top)
-            # from above, closing across the bar, the fingertips 3.5 mm into the support (backed off in 5 mm steps)
+            # from above, closing across the bar, the fingertips 3.5 mm into the support (backed off in
+            # 5 mm steps, on a flat object in 1 mm steps)
             T = make_pose(np.diag([1.0, -1.0, -1.0]), np.r_[ur.robot.workcell.support_xy, top - 0.0035 + g.finger_tip_z])
             backed = ur.planner._feasible_grasp_pose(T, pts)
             tip = None if backed is None else backed[2, 3] - g.finger_tip_z - top

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import sys
 import time
 from pathlib import Path
@@ -18,14 +19,13 @@ def new_run_dir(prefix: str) -> Path:
     same second has it (two commands started together must not share a folder)."""
     base = Path("out") / time.strftime(f"{prefix}-%Y%m%d-%H%M%S")
     base.parent.mkdir(parents=True, exist_ok=True)
-    k = 1
-    while True:
+    for k in itertools.count(1):
         path = base if k == 1 else base.with_name(f"{base.name}-{k}")
         try:
             path.mkdir()
             return path
         except FileExistsError:
-            k += 1
+            pass
 
 
 def add_config_args(p) -> None:
